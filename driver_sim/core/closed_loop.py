@@ -1,0 +1,234 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Closed-loop driver-vehicle simulation on a road, Odhams (2006) section 3.4.1, Fig. 4.19.
+
+Each sample k at ``t = k T``: the preview algorithm (section 3.4.2) gives y_p from the
+vehicle's pose, the driver (``lqr_driver``) gives the steering-wheel angle, and the
+vehicle (``vehicle_dynamics``, exact ZOH + eq. 3.27) is advanced over T with that
+angle held, in ``substeps`` equal steps. NMS models either run their NMS inside the driver
+and hand the vehicle held samples (``nms_coupling='held'``, what the ROS graph does) or
+leave it to the plant so the vehicle sees the continuous NMS output (``'continuous'``,
+eq. 3.37, the thesis's simulation). Lateral and heading errors are the exact
+perpendicular ones (Appendix C generalised).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from driver_sim.core.conventions import DEG_PER_RAD
+from driver_sim.core.lateral_error import lane_departure
+from driver_sim.core.lqr_driver import LqrPreviewDriver, VirtualDriverParams
+from driver_sim.core.nms import nms_lead_state_space
+from driver_sim.core.noise import driver_noise
+from driver_sim.core.preview import preview_offsets
+from driver_sim.core.road import Road, project_trajectory
+from driver_sim.core.vehicle_dynamics import VehicleIntegrator, initial_state
+from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
+from driver_sim.errors import ConfigError
+
+__all__ = ['NMS_COUPLINGS', 'SimulationResult', 'simulate_closed_loop', 'summarize']
+
+FloatArray = npt.NDArray[np.float64]
+
+NMS_COUPLINGS = ('continuous', 'held')
+
+
+@dataclass(frozen=True, slots=True)
+class SimulationResult:
+    """Time series of a closed-loop run, one row per driver sample.
+
+    Attributes
+    ----------
+    time_s : (n,) ndarray
+        t = k T [s].
+    x_m, y_m, yaw_rad : (n,) ndarray
+        Vehicle pose [m, m, rad].
+    lateral_velocity_mps, yaw_rate_radps : (n,) ndarray
+        v, omega.
+    speed_mps : float
+        U.
+    steer_wheel_angle_rad : (n,) ndarray
+        delta (delta_out for NMS models) at each sample.
+    steer_wheel_rate_radps : (n,) ndarray
+        d delta / dt (central differences; one-sided at the ends).
+    lqr_output_rad, nms_input_rad, noise_rad : (n,) ndarray
+        Controller output u, NMS input delta_nms and noise eta.
+    preview_offsets_m : (n, n_p + 1) ndarray
+        y_p seen at each sample.
+    s_m, lateral_error_m, heading_error_rad : (n,) ndarray
+        Exact perpendicular foot, e_y and heading error.
+    lane_width_m : (n,) ndarray
+        W at the foot.
+    sample_period_s : float
+        T.
+    saturated : (n,) ndarray of bool
+        Samples where the wheel angle hit its limit.
+    """
+
+    time_s: FloatArray
+    x_m: FloatArray
+    y_m: FloatArray
+    yaw_rad: FloatArray
+    lateral_velocity_mps: FloatArray
+    yaw_rate_radps: FloatArray
+    speed_mps: float
+    steer_wheel_angle_rad: FloatArray
+    steer_wheel_rate_radps: FloatArray
+    lqr_output_rad: FloatArray
+    nms_input_rad: FloatArray
+    noise_rad: FloatArray
+    preview_offsets_m: FloatArray
+    s_m: FloatArray
+    lateral_error_m: FloatArray
+    heading_error_rad: FloatArray
+    lane_width_m: FloatArray
+    sample_period_s: float
+    saturated: npt.NDArray[np.bool_]
+
+
+def simulate_closed_loop(road: Road, params: VirtualDriverParams, *, speed_mps: float,
+                         duration_s: float, rng: np.random.Generator,
+                         vehicle: VehicleParams = DEFAULT_VEHICLE,
+                         nms_coupling: str = 'continuous', noise_scale: str = 'sample',
+                         substeps: int = 1, start_s_m: float = 0.0) -> SimulationResult:
+    """Drive `road` at `speed_mps` with a virtual driver.
+
+    Parameters
+    ----------
+    road : Road
+        The road; it must extend ``U (duration + T_p)`` beyond `start_s_m`.
+    params : VirtualDriverParams
+        Driver model, weights, delay and noise.
+    speed_mps : float
+        Fixed forward speed U [m/s].
+    duration_s : float
+        Length of the run [s].
+    rng : numpy.random.Generator
+        Noise source (consumed even when the noise is zero, so runs stay comparable).
+    vehicle : VehicleParams, optional
+        The vehicle driven (and learnt by the driver).
+    nms_coupling : {'continuous', 'held'}, optional
+        See the module docstring.
+    noise_scale : {'sample', 'expected'}, optional
+        ``'sample'``: eta has exactly the requested RMS over the run (the thesis);
+        ``'expected'``: as an online driver draws it sample by sample.
+    substeps : int, optional
+        Vehicle integration steps per driver sample (25 mirrors the 500 Hz simulator).
+    start_s_m : float, optional
+        Where on the road the run starts, on the spine, aligned with it.
+
+    Returns
+    -------
+    SimulationResult
+        Everything an identification needs.
+
+    Raises
+    ------
+    ConfigError
+        On a road too short, an unknown coupling, or bad numbers.
+    """
+    if nms_coupling not in NMS_COUPLINGS:
+        raise ConfigError(f'unknown nms_coupling {nms_coupling!r}; valid: '
+                          f'{", ".join(NMS_COUPLINGS)}')
+    if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
+        raise ConfigError(f'substeps must be an integer >= 1, got {substeps!r}')
+    if not (np.isfinite(duration_s) and duration_s > 0.0):
+        raise ConfigError(f'duration_s must be > 0, got {duration_s!r}')
+    dp = params.driver
+    T, n_p = dp.sample_period_s, dp.preview_points
+    n = int(round(duration_s / T))
+    need = start_s_m + speed_mps * (duration_s + dp.preview_time_s)
+    if road.s_m[-1] < need:
+        raise ConfigError(f'the road ends at S={road.s_m[-1]:.0f} m but a {duration_s} s '
+                          f'run at {speed_mps} m/s with {dp.preview_time_s} s preview needs '
+                          f'{need:.0f} m; use a longer road or a shorter duration_s')
+    in_plant = dp.has_nms and nms_coupling == 'continuous'
+    noise = driver_noise(n, params.noise, T, rng, scale=noise_scale)
+    it = iter(noise)
+    driver = LqrPreviewDriver(params, speed_mps, vehicle, noise_source=lambda: next(it),
+                              nms_in_plant=in_plant)
+    nms_filter = None
+    if in_plant:
+        A, B, C, D = nms_lead_state_space(dp.nms)
+        nms_filter = (A, B, C, D)
+    plant = VehicleIntegrator(vehicle, T / substeps, speed_mps=speed_mps,
+                              steer_filter=nms_filter)
+    x0, y0 = road.position_at(start_s_m)
+    state = initial_state(speed_mps=speed_mps, x_m=float(x0), y_m=float(y0),
+                          yaw_rad=float(road.heading_at(start_s_m)),
+                          filter_states=plant.filter_states)
+    rows = np.empty((n, 6))
+    cols = np.empty((n, 5))
+    sat = np.zeros(n, dtype=bool)
+    previews = np.empty((n, n_p + 1))
+    s_hint = start_s_m
+    for k in range(n):
+        pv = preview_offsets(road, state[0], state[1], state[2], speed_mps=speed_mps,
+                             sample_period_s=T, preview_points=n_p, s_hint_m=s_hint)
+        s_hint = pv.s_p0_m + speed_mps * T
+        step = driver.steer(state[3], state[4], pv.offsets_m,
+                            nms_state=state[6:8] if in_plant else None)
+        rows[k] = state[:6]
+        cols[k] = (step.steer_wheel_angle_rad, step.lqr_output_rad, step.nms_input_rad,
+                   step.noise_rad, 0.0)
+        sat[k] = step.saturated
+        previews[k] = pv.offsets_m
+        for _ in range(substeps):
+            state = plant.step(state, step.held_input_rad, steer_offset=step.steer_offset_rad)
+        if not np.all(np.isfinite(state)):
+            raise ConfigError(f'the simulation diverged at t={k * T:.2f} s (non-finite '
+                              'state); the closed loop is unstable')
+    proj = project_trajectory(road, rows[:, 0], rows[:, 1], s_start_m=start_s_m)
+    steer = cols[:, 0]
+    heading_err = np.angle(np.exp(1j * (rows[:, 2] - proj.road_heading_rad)))
+    return SimulationResult(
+        time_s=T * np.arange(n), x_m=rows[:, 0], y_m=rows[:, 1], yaw_rad=rows[:, 2],
+        lateral_velocity_mps=rows[:, 3], yaw_rate_radps=rows[:, 4], speed_mps=float(speed_mps),
+        steer_wheel_angle_rad=steer,
+        steer_wheel_rate_radps=np.gradient(steer, T) if n > 1 else np.zeros(n),
+        lqr_output_rad=cols[:, 1], nms_input_rad=cols[:, 2], noise_rad=cols[:, 3],
+        preview_offsets_m=previews, s_m=proj.s_m, lateral_error_m=proj.lateral_error_m,
+        heading_error_rad=np.asarray(heading_err), lane_width_m=road.width_at(proj.s_m),
+        sample_period_s=T, saturated=sat)
+
+
+def summarize(result: SimulationResult, *, vehicle_width_m: float = 2.0,
+              skip_s: float = 0.0) -> dict[str, float]:
+    """Unit-named summary figures of a run (degrees only here, for reporting).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    vehicle_width_m : float, optional
+        W_v for the lane-departure (buzzer) time [m].
+    skip_s : float, optional
+        Leave out the first `skip_s` seconds (the warm-up of section 5.1.2).
+
+    Returns
+    -------
+    dict
+        ``rms_steer_deg``, ``p95_steer_deg``, ``rms_lateral_error_m``,
+        ``p95_lateral_error_m`` (of |e_y|), ``p95_heading_error_deg``,
+        ``buzzer_time_s``, ``rms_noise_deg``, ``duration_s``, ``distance_m``.
+    """
+    keep = result.time_s >= skip_s
+    steer = result.steer_wheel_angle_rad[keep]
+    e = result.lateral_error_m[keep]
+    h = result.heading_error_rad[keep]
+    buzz = lane_departure(e, result.lane_width_m[keep], vehicle_width_m)
+    T = result.sample_period_s
+    return {
+        'rms_steer_deg': float(np.sqrt(np.mean(steer ** 2)) * DEG_PER_RAD),
+        'p95_steer_deg': float(np.percentile(np.abs(steer), 95) * DEG_PER_RAD),
+        'rms_lateral_error_m': float(np.sqrt(np.mean(e ** 2))),
+        'p95_lateral_error_m': float(np.percentile(np.abs(e), 95)),
+        'p95_heading_error_deg': float(np.percentile(np.abs(h), 95) * DEG_PER_RAD),
+        'buzzer_time_s': float(np.sum(buzz) * T),
+        'rms_noise_deg': float(np.sqrt(np.mean(result.noise_rad[keep] ** 2)) * DEG_PER_RAD),
+        'duration_s': float(np.sum(keep) * T),
+        'distance_m': float(np.sum(keep) * T * result.speed_mps),
+    }
