@@ -137,6 +137,9 @@ def simulate_closed_loop(road: Road, params: VirtualDriverParams, *, speed_mps: 
         raise ConfigError(f'substeps must be an integer >= 1, got {substeps!r}')
     if not (np.isfinite(duration_s) and duration_s > 0.0):
         raise ConfigError(f'duration_s must be > 0, got {duration_s!r}')
+    if not (np.isfinite(speed_mps) and speed_mps > 0.0):
+        raise ConfigError(f'speed_mps must be > 0, got {speed_mps!r}; the driver models are '
+                          'built for forward driving at a fixed speed')
     dp = params.driver
     T, n_p = dp.sample_period_s, dp.preview_points
     n = int(round(duration_s / T))

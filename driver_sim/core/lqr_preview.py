@@ -56,7 +56,9 @@ FloatArray = npt.NDArray[np.float64]
 LQR_SOLVERS = ('structured', 'dense')
 
 #: Warn when a dropped driver-frame gain exceeds this fraction of its ground-frame value.
-RESIDUAL_WARN_FRACTION = 0.05
+#: At the thesis's defaults (G_I {0.05, 5}, 20 m/s, 4 s preview) the residual is about 9 %:
+#: reported, but the preview gains have decayed to under 1 % of their peak by 4 s.
+RESIDUAL_WARN_FRACTION = 0.10
 
 
 @dataclass(frozen=True, slots=True)

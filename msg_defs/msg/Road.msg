@@ -1,5 +1,6 @@
 # A road in intrinsic coordinates (README "Road file format"). Published latched.
 std_msgs/Header header                 # frame_id: map
+uint32 trial_index                     # the trial this road belongs to
 string name                            # random_psd, curve_180, chapter2_experiment, ...
 float64 x0_m                           # ground position of the first node
 float64 y0_m

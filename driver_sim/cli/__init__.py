@@ -1,0 +1,70 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The ``driver-sim`` command: one sub-command per module in this package.
+
+Each module offers ``add_arguments(parser)`` and ``run(args) -> int``. Errors print one
+line to stderr and exit with 2 (``--debug`` shows the traceback). Degrees appear only here
+(flags ending in ``-deg``); everything below is SI. Offline commands never import rclpy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import warnings
+
+from driver_sim.errors import DriverSimError, DriverSimWarning
+
+__all__ = ['COMMANDS', 'build_parser', 'main']
+
+#: command -> (module, one-line help)
+COMMANDS = {
+    'gains': ('gains', 'print the LQR preview controller of a driver model'),
+    'simulate': ('simulate', 'simulate a virtual driver on a road (offline, no ROS)'),
+    'road': ('road', 'generate a road and write it to a road file'),
+    'demo': ('demo', 'the main job: run the demo session and summarise it'),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser with every sub-command."""
+    parser = argparse.ArgumentParser(
+        prog='driver-sim', description='Driver-in-the-loop simulation and identification of '
+        'driver steering (Odhams 2006).')
+    parser.add_argument('--debug', action='store_true', help='show tracebacks on errors')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
+    for name, (module, help_text) in COMMANDS.items():
+        mod = importlib.import_module(f'driver_sim.cli.{module}')
+        p = sub.add_parser(name, help=help_text, description=mod.__doc__.splitlines()[0]
+                           if mod.__doc__ else help_text)
+        p.add_argument('--debug', action='store_true', help=argparse.SUPPRESS)
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``driver-sim``."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter('always', DriverSimWarning)
+            warnings.formatwarning = _one_line_warning  # type: ignore[assignment]
+            return int(args._run(args))
+    except (DriverSimError, OSError) as err:
+        if args.debug:
+            raise
+        print(f'driver-sim {args.command}: error: {err}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f'driver-sim {args.command}: interrupted', file=sys.stderr)
+        return 130
+
+
+def _one_line_warning(message, category, filename, lineno, line=None):  # type: ignore[no-untyped-def]
+    return f'warning: {message}\n'
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,71 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Options and output shared by the sub-commands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+import numpy as np
+
+from driver_sim.core.driver_model import DRIVER_MODELS, DriverParams
+from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
+from driver_sim.io.params_file import params_for, vehicle_from_mapping
+
+__all__ = ['add_driver_arguments', 'driver_params_from', 'emit', 'load_vehicle', 'to_jsonable']
+
+
+def add_driver_arguments(p: argparse.ArgumentParser, *, model_default: str = 'G_I') -> None:
+    """--model, --q-y, --q-theta and the model options (same names as the YAML keys)."""
+    p.add_argument('--model', default=model_default, choices=list(DRIVER_MODELS),
+                   help='driver model (default %(default)s)')
+    p.add_argument('--q-y', type=float, default=0.05, help='cost on lateral error [1/m^2]')
+    p.add_argument('--q-theta', type=float, default=5.0,
+                   help='cost on heading error [1/rad^2]')
+    p.add_argument('--preview-time-s', type=float, default=4.0, help='preview T_p [s]')
+    p.add_argument('--sample-period-s', type=float, default=0.05, help='driver period T [s]')
+    p.add_argument('--delay-steps', type=int, default=4,
+                   help='G_IV delay states N_d (default %(default)s)')
+    p.add_argument('--nms-freq-hz', type=float, default=1.0, help='NMS natural frequency [Hz]')
+    p.add_argument('--nms-damping', type=float, default=None,
+                   help='NMS damping (default: 0.707 for G_V, 0.45 for G_VI-G_VIII)')
+    p.add_argument('--vehicle', metavar='YAML', default=None,
+                   help='vehicle parameter file (default: Table A.6.2, params/vehicle.yaml)')
+
+
+def driver_params_from(args: argparse.Namespace) -> DriverParams:
+    """DriverParams from the options of `add_driver_arguments`."""
+    return DriverParams(model=args.model, q_y=args.q_y, q_theta=args.q_theta,
+                        preview_time_s=args.preview_time_s,
+                        sample_period_s=args.sample_period_s, delay_states=args.delay_steps,
+                        nms_freq_hz=args.nms_freq_hz, nms_damping=args.nms_damping)
+
+
+def load_vehicle(path: str | None) -> VehicleParams:
+    """The vehicle of --vehicle, or Table A.6.2."""
+    if path is None:
+        return DEFAULT_VEHICLE
+    return vehicle_from_mapping(params_for(path), source=str(path))
+
+
+def to_jsonable(value: Any) -> Any:
+    """numpy -> plain Python, recursively."""
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    return value
+
+
+def emit(data: dict[str, Any], *, as_json: bool, text: str) -> None:
+    """Print `data` as one JSON line, or `text` for people."""
+    if as_json:
+        print(json.dumps(to_jsonable(data)))
+    else:
+        sys.stdout.write(text if text.endswith('\n') else text + '\n')
