@@ -62,12 +62,34 @@ SIM_STATE_FIELDS = ('x_m', 'y_m', 'yaw_rad', 'lateral_velocity_mps', 'yaw_rate_r
 
 
 def deg(value_rad: float) -> float:
-    """Return `value_rad` in degrees (for reporting only)."""
+    """Return `value_rad` in degrees (for reporting only).
+
+    Parameters
+    ----------
+    value_rad : float
+        Angle [rad].
+
+    Returns
+    -------
+    float
+        The same angle [deg].
+    """
     return float(value_rad) * DEG_PER_RAD
 
 
 def rad(value_deg: float) -> float:
-    """Return `value_deg` in radians (for parsing user input only)."""
+    """Return `value_deg` in radians (for parsing user input only).
+
+    Parameters
+    ----------
+    value_deg : float
+        Angle [deg].
+
+    Returns
+    -------
+    float
+        The same angle [rad].
+    """
     return float(value_deg) / DEG_PER_RAD
 
 

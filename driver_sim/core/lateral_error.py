@@ -79,7 +79,20 @@ def exact_lateral_error(road: Road, x_m: float, y_m: float, yaw_rad: float, *,
 
 
 def lane_margin_m(width_m: npt.ArrayLike, vehicle_width_m: float) -> FloatArray:
-    """Largest |e_y| that keeps the vehicle in its lane, ``(W - W_v) / 2`` [m] (2.1.6)."""
+    """Largest |e_y| that keeps the vehicle in its lane, ``(W - W_v) / 2`` [m] (2.1.6).
+
+    Parameters
+    ----------
+    width_m : array_like
+        Lane width W [m].
+    vehicle_width_m : float
+        W_v [m] (2.0, Table A.6.2).
+
+    Returns
+    -------
+    ndarray
+        The margin [m], same shape as `width_m`.
+    """
     return np.asarray((np.asarray(width_m, dtype=float) - vehicle_width_m) / 2.0)
 
 

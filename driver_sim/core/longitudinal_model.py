@@ -84,7 +84,7 @@ def top_speed_mps(params: VehicleParams = DEFAULT_VEHICLE) -> float:
     Returns
     -------
     float
-        About 62.9 m/s for the Appendix B values ("approximately 65 m/s", section 2.1.4).
+        About 62.7 m/s for the Appendix B values ("approximately 65 m/s", section 2.1.4).
     """
     def net(u: float) -> float:
         return longitudinal_accel_mps2(u, 1.0, params)

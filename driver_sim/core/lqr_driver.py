@@ -53,7 +53,27 @@ NOISE_ENTRIES = ('steer', 'nms_input')
 
 
 def whole_steps(duration_s: float, sample_period_s: float, name: str) -> int:
-    """``duration_s / sample_period_s`` as an int, or ConfigError if it is not whole."""
+    """``duration_s / sample_period_s`` as an int, or ConfigError if it is not whole.
+
+    Parameters
+    ----------
+    duration_s : float
+        A duration [s], >= 0.
+    sample_period_s : float
+        T [s].
+    name : str
+        Name of the setting, for the error message.
+
+    Returns
+    -------
+    int
+        The number of whole sample periods.
+
+    Raises
+    ------
+    ConfigError
+        If `duration_s` is negative or not a whole number of periods.
+    """
     ratio = duration_s / sample_period_s
     if not (np.isfinite(ratio) and ratio >= -1e-9 and abs(ratio - round(ratio)) < 1e-6):
         raise ConfigError(f'{name} ({duration_s!r} s) must be a whole number (>= 0) of '

@@ -140,9 +140,11 @@ def augmented_system(internal: InternalModel, *, q_y: float, q_theta: float,
 
 
 def _check_weights(q_y: float, q_theta: float) -> None:
-    if not (q_y >= 0.0 and q_theta >= 0.0 and q_y + q_theta > 0.0):
-        raise ModelError(f'q_y and q_theta must be >= 0 and not both 0, got q_y={q_y!r}, '
-                         f'q_theta={q_theta!r}; with no cost on path error there is no '
+    # With q_y = 0 the lateral position is invisible to the cost, so its integrator mode is
+    # undetectable and no stabilising Riccati solution exists (whatever q_theta is).
+    if not (q_y > 0.0 and q_theta >= 0.0):
+        raise ModelError(f'q_y must be > 0 and q_theta >= 0, got q_y={q_y!r}, '
+                         f'q_theta={q_theta!r}; with no cost on lateral error there is no '
                          'stabilising controller')
 
 
@@ -196,7 +198,7 @@ def preview_lqr(internal: InternalModel, *, q_y: float, q_theta: float, speed_mp
             return PreviewLqrSolution(K[:n].copy(), K[n:].copy(), P[:n, :n].copy(), solver)
         ut = speed_mps * sample_period_s
         q11, q0, q1 = _cost_columns(internal, q_y, q_theta, ut)
-        P11 = solve_discrete_are(Ad, Bd, q11, R)
+        P11 = _small_dare(Ad, Bd, q11, float(steer_weight))
     except (np.linalg.LinAlgError, ValueError) as err:
         raise ModelError(f'the Riccati equation of {internal.state_names} at '
                          f'U={speed_mps!r} m/s has no stabilising solution ({err}); check '
@@ -205,14 +207,59 @@ def preview_lqr(internal: InternalModel, *, q_y: float, q_theta: float, speed_mp
     g = Bd[:, 0] / S                                   # S^-1 Bd'
     k_state = g @ P11 @ Ad
     acl_t = (Ad - np.outer(Bd[:, 0], k_state)).T
+    # k_r,m = g' P12[:, m-1] with P12[:, j] = Acl'^j q_0 + Acl'^(j-1) q_1, i.e.
+    # k_r,m = r_(m-1) q_0 + r_(m-2) q_1 with the rows r_j = g' Acl'^j
+    rows = _power_rows(g, acl_t, preview_points)
     k_road = np.zeros(preview_points + 1)
-    p = q0.copy()                                      # P12[:, 0]
-    k_road[1] = g @ p
-    p = acl_t @ p + q1                                 # P12[:, 1]
-    for m in range(2, preview_points + 1):
-        k_road[m] = g @ p                              # k_r,m = g' P12[:, m-1]
-        p = acl_t @ p
+    k_road[1:] = rows @ q0
+    k_road[2:] += rows[:-1] @ q1
     return PreviewLqrSolution(k_state, k_road, P11, solver)
+
+
+def _power_rows(v: FloatArray, M: FloatArray, count: int) -> FloatArray:
+    """Rows ``v' M^j`` for j = 0..count-1, by doubling (O(log count) products)."""
+    rows = v[None, :]
+    power = M
+    while rows.shape[0] < count:
+        rows = np.vstack((rows, rows @ power))
+        power = power @ power
+    return np.asarray(rows[:count])
+
+
+#: Iteration limit of the doubling DARE solver (it converges like rho^(2^k)).
+_SDA_MAX_ITER = 50
+
+
+def _small_dare(A: FloatArray, B: FloatArray, Q: FloatArray, r: float) -> FloatArray:
+    """Stabilising solution P of ``P = A'PA - A'PB (r + B'PB)^-1 B'PA + Q``, single input.
+
+    Structure-preserving doubling (Chu, Fan and Lin 2005), quadratically convergent and
+    free of the QZ overhead of ``solve_discrete_are`` for the 2-8 states of an internal
+    model. The result is checked (DARE residual, stable closed loop); otherwise, or if it
+    does not converge, ``solve_discrete_are`` decides (and reports a failure).
+    """
+    n = A.shape[0]
+    eye = np.eye(n)
+    a, gk, h = A, np.outer(B[:, 0], B[:, 0]) / r, Q
+    for _ in range(_SDA_MAX_ITER):
+        s = np.linalg.solve(eye + gk @ h, np.hstack((a, gk)))
+        h_new = h + a.T @ h @ s[:, :n]
+        gk = gk + a @ s[:, n:] @ a.T
+        a = a @ s[:, :n]
+        step = np.linalg.norm(h_new - h, 1)
+        h = h_new
+        if not np.all(np.isfinite(h)):
+            break
+        if step <= 1e-13 * np.linalg.norm(h, 1):
+            P = 0.5 * (h + h.T)
+            K = (B.T @ P @ A) / (r + float(B[:, 0] @ P @ B[:, 0]))
+            acl = A - B @ K
+            residual = A.T @ P @ acl + Q - P
+            if (np.linalg.norm(residual, 1) <= 1e-10 * np.linalg.norm(P, 1)
+                    and np.max(np.abs(np.linalg.eigvals(acl))) < 1.0 - 1e-9):
+                return np.asarray(P)
+            break
+    return np.asarray(solve_discrete_are(A, B, Q, np.array([[r]])))
 
 
 @dataclass(frozen=True, slots=True)

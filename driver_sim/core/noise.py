@@ -67,7 +67,7 @@ def noise_filter_m_continuous(pole_freq_hz: float = 1.0, zero_freq_hz: float = 9
 
     Poles of a 2nd-order Butterworth low-pass at `pole_freq_hz`, zeros of an inverted
     2nd-order Butterworth at `zero_freq_hz`, unit DC gain. At the defaults this is
-    ``(39.48 s^2 + 3157 s + 126260) / (3198 s^2 + 28418 s + 126260)``, the printed
+    ``(39.48 s^2 + 3157 s + 126242) / (3198 s^2 + 28414 s + 126242)``, the printed
     eq. 4.23 to the digits given.
 
     Parameters

@@ -8,7 +8,8 @@
 3. Points are spaced ``U T`` along the *track* from ``S_p0`` (eq. 3.30) and located
    exactly (eq. 3.31).
 4. The angles of the straight sections joining them are ``psi_pi = atan2(dy, dx)``
-   (eq. 3.32; atan2 keeps bends beyond 90 degrees finite).
+   (eq. 3.32; atan2 keeps bends beyond 90 degrees finite), unwrapped along the track so
+   that hairpins of 180 degrees and more stay continuous.
 5. ``y_pn = y_p0 + sum_i U T psi_pi`` (eq. 3.33): the same small-angle sum as the LQR's
    track model, so even a 90-degree bend gives finite offsets (Figure 3.24).
 """
@@ -146,6 +147,8 @@ def preview_offsets(road: Road, x_m: float, y_m: float, yaw_rad: float, *, speed
     s_pts = s0 + ut * np.arange(preview_points + 1)
     gx, gy = road.position_at(s_pts)
     px, py = _to_vehicle(gx, gy, x_m, y_m, yaw_rad)
-    seg_angle = np.arctan2(np.diff(py), np.diff(px))         # eq. 3.32
+    # eq. 3.32; unwrapped so a track turning through +-pi relative to the vehicle (a
+    # hairpin) does not jump by 2 pi with the rounding of a chord's dy
+    seg_angle = np.unwrap(np.arctan2(np.diff(py), np.diff(px)))
     offsets = py[0] + ut * np.concatenate(([0.0], np.cumsum(seg_angle)))   # eq. 3.33
     return PreviewResult(offsets, s0, px, py)

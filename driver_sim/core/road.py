@@ -80,17 +80,17 @@ class Road:
         for label, arr in (('s_m', s), ('heading_rad', psi), ('width_m', w)):
             bad = np.flatnonzero(~np.isfinite(arr))
             if bad.size:
-                raise RoadError(f'road {label} has a non-finite value {arr[bad[0]]!r} at '
+                raise RoadError(f'road {label} has a non-finite value {float(arr[bad[0]])!r} at '
                                 f'node {bad[0]}; fix or regenerate the road')
         if psi.shape != s.shape:
             raise RoadError(f'heading_rad has {psi.size} values for {s.size} nodes')
         if np.any(np.diff(s) <= 0.0):
             i = int(np.flatnonzero(np.diff(s) <= 0.0)[0])
             raise RoadError(f'road s_m must increase strictly, but node {i + 1} has '
-                            f's={s[i + 1]!r} after s={s[i]!r}')
+                            f's={float(s[i + 1])!r} after s={float(s[i])!r}')
         if np.any(w <= 0.0):
             i = int(np.flatnonzero(w <= 0.0)[0])
-            raise RoadError(f'road width_m must be > 0, got {w[i]!r} at node {i}')
+            raise RoadError(f'road width_m must be > 0, got {float(w[i])!r} at node {i}')
         if not (np.isfinite(self.x0_m) and np.isfinite(self.y0_m)):
             raise RoadError(f'road origin must be finite, got ({self.x0_m!r}, {self.y0_m!r})')
         ds = np.diff(s)

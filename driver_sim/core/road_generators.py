@@ -270,7 +270,25 @@ def chapter2_experiment(*, rng: np.random.Generator, widths_m: tuple[float, ...]
 
 
 def straight_road(length_m: float, width_m: float) -> Road:
-    """A straight road of `length_m` [m] along +x."""
+    """A straight road of `length_m` [m] along +x.
+
+    Parameters
+    ----------
+    length_m : float
+        Spine length [m], > 0.
+    width_m : float
+        Lane width [m].
+
+    Returns
+    -------
+    Road
+        Two nodes, from the origin heading along +x.
+
+    Raises
+    ------
+    ConfigError
+        If `length_m` is not > 0.
+    """
     if not (np.isfinite(length_m) and length_m > 0.0):
         raise ConfigError(f'road length_m must be > 0, got {length_m!r}')
     return Road(np.array([0.0, length_m]), np.zeros(2), width_m, name='straight',

@@ -62,7 +62,7 @@ class VehicleParams:
         which gives the stated top speed of about 65 m/s).
     rolling_resistance_n : float
         F_roll [N]. Appendix B names but does not give it; 0.015 M g is used (a passenger
-        car tyre on asphalt), which changes the top speed by 0.1 m/s.
+        car tyre on asphalt), which lowers the top speed by 0.33 m/s (63.0 to 62.7).
     max_accel_mps2 : float
         Traction saturation of the longitudinal tyre force [m/s^2] (Appendix B: 1 g).
     """
