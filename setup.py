@@ -1,9 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """ament_python package: `pip install .` (no ROS needed) or `colcon build`."""
 
+import shutil
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
+from setuptools.command.build_py import build_py
 
 PACKAGE = 'driver_sim'
 
@@ -16,6 +19,17 @@ NODES = {
     'can_bridge': 'driver_sim.nodes.can_bridge_node:main',
     'wheel_emulator': 'driver_sim.nodes.wheel_emulator_node:main',
 }
+
+
+class BuildWithInterfaces(build_py):
+    """Ship msg_defs/{msg,srv} inside the package, so bags decode with no ROS installed."""
+
+    def run(self):
+        super().run()
+        target = Path(self.build_lib) / PACKAGE / 'io' / 'interfaces'
+        for sub in ('msg', 'srv'):
+            shutil.rmtree(target / sub, ignore_errors=True)
+            shutil.copytree(Path('msg_defs') / sub, target / sub)
 
 
 def _data_files():
@@ -40,6 +54,7 @@ setup(
     install_requires=['numpy', 'scipy', 'pyyaml', 'rosbags', 'statsmodels'],
     extras_require={'can': ['python-can', 'cantools'], 'plots': ['matplotlib']},
     zip_safe=True,
+    cmdclass={'build_py': BuildWithInterfaces},
     maintainer='driver_sim developers',
     maintainer_email='driver-sim@example.org',
     description='Driver-in-the-loop simulator and driver steering identification (Odhams 2006).',

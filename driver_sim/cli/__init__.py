@@ -22,6 +22,7 @@ COMMANDS = {
     'gains': ('gains', 'print the LQR preview controller of a driver model'),
     'simulate': ('simulate', 'simulate a virtual driver on a road (offline, no ROS)'),
     'road': ('road', 'generate a road and write it to a road file'),
+    'experiment': ('experiment', 'run an experiment session with the ROS 2 node graph'),
     'demo': ('demo', 'the main job: run the demo session and summarise it'),
 }
 

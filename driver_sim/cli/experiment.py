@@ -1,0 +1,65 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Run an experiment session: the node graph as processes, one bag per trial."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from driver_sim.cli.common import emit
+from driver_sim.experiment.session import STEERING_SOURCES, load_session
+from driver_sim.io.bag import STORAGES
+from driver_sim.io.params_file import params_for, vehicle_from_mapping
+from driver_sim.io.trial_data import load_trial, trial_summary
+
+__all__ = ['add_arguments', 'run']
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of ``driver-sim experiment``."""
+    sub = p.add_subparsers(dest='action', metavar='ACTION', required=True)
+    r = sub.add_parser('run', help='run a session (params/experiments/*.yaml)')
+    r.add_argument('session', help='session file')
+    r.add_argument('--out', default='out', help='output directory (default %(default)s)')
+    r.add_argument('--clock', choices=('realtime', 'accelerated'), default=None,
+                   help='override the session\'s clock mode')
+    r.add_argument('--steering', choices=STEERING_SOURCES, default=None,
+                   help='override who steers')
+    r.add_argument('--driver', default=None, help='override the virtual driver preset')
+    r.add_argument('--trials', type=int, default=None, help='run only the first N trials')
+    r.add_argument('--storage', choices=tuple(STORAGES), default='mcap', help='bag storage')
+    r.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID (random)')
+    r.add_argument('--json', action='store_true', help='one JSON line at the end')
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the session and print a summary per trial."""
+    from driver_sim.experiment.runner import ExperimentRunner
+
+    session = load_session(args.session)
+    changes = {k: v for k, v in (('clock_mode', args.clock), ('steering', args.steering),
+                                 ('driver', args.driver)) if v is not None}
+    if args.trials is not None:
+        changes['trials'] = session.trials[:args.trials]
+    session = session.replace(**changes) if changes else session
+    runner = ExperimentRunner(session, args.out, domain_id=args.domain_id,
+                              storage=args.storage,
+                              progress=None if args.json else print)
+    outcomes = runner.run()
+    vehicle = vehicle_from_mapping(params_for(session.vehicle), source=session.vehicle)
+    rows = []
+    for o in outcomes:
+        summary = trial_summary(load_trial(o.bag_path), vehicle_width_m=vehicle.vehicle_width_m)
+        rows.append({'trial': o.trial.index, 'track': o.trial.track,
+                     'speed_mps': o.trial.speed_mps, 'width_m': o.trial.width_m,
+                     'bag': str(o.bag_path), 'wall_time_s': o.wall_time_s, **summary})
+    lines = [f"track {r['track']:2d} at {r['speed_mps']:4.1f} m/s, {r['width_m']:.1f} m: "
+             f"RMS steer {r['rms_steer_deg']:5.2f} deg, p95 |e| {r['p95_lateral_error_m']:.3f} m, "
+             f"buzzer {r['buzzer_time_s']:5.1f} s  ({r['wall_time_s']:.1f} s wall) -> {r['bag']}"
+             for r in rows]
+    total = sum(o.wall_time_s for o in outcomes)
+    lines.append(f'{len(rows)} trials in {total:.1f} s wall; bags under '
+                 f'{Path(args.out) / session.name}')
+    emit({'session': session.name, 'trials': rows, 'wall_time_s': total},
+         as_json=args.json, text='\n'.join(lines))
+    return 0

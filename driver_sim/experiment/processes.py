@@ -1,0 +1,110 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Start, watch and stop node processes on an isolated, localhost-only ROS domain."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import random
+import signal
+import subprocess
+import sys
+import sysconfig
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from driver_sim.errors import DriverSimError
+
+__all__ = ['NodeCrashedError', 'NodeProcess', 'ProcessGroup', 'isolated_env', 'pick_domain_id']
+
+
+class NodeCrashedError(DriverSimError, RuntimeError):
+    """A node process exited while it was needed."""
+
+
+def pick_domain_id() -> int:
+    """A ROS_DOMAIN_ID in 1..101 (FastDDS port range), random per run."""
+    return random.SystemRandom().randint(1, 101)
+
+
+def isolated_env(domain_id: int, log_dir: Path) -> dict[str, str]:
+    """Environment for a node: its own domain, localhost-only discovery, private logs."""
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED='1')
+    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+    return env
+
+
+def executable(name: str) -> str:
+    """Path of a console script of this environment (``pip install .`` layout)."""
+    for d in (sysconfig.get_path('scripts'), str(Path(sys.executable).parent)):
+        p = Path(d) / name
+        if p.exists():
+            return str(p)
+    raise DriverSimError(f'executable {name!r} not found next to {sys.executable}; run '
+                         '`make setup` (or `pip install .`)')
+
+
+@dataclass
+class NodeProcess:
+    """One running node and where its output goes."""
+
+    name: str
+    popen: subprocess.Popen[bytes]
+    log_path: Path
+    expect_exit: bool = False
+
+    def tail(self, lines: int = 15) -> str:
+        """The end of its output."""
+        try:
+            text = self.log_path.read_text(errors='replace').splitlines()
+        except OSError:
+            return ''
+        return '\n'.join(text[-lines:])
+
+
+@dataclass
+class ProcessGroup:
+    """The nodes of one run; `stop` leaves none behind."""
+
+    env: dict[str, str]
+    log_dir: Path
+    nodes: list[NodeProcess] = field(default_factory=list)
+
+    def start(self, name: str, args: list[str]) -> NodeProcess:
+        """Start `name` (a console script) with ``--ros-args`` `args`."""
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        log = self.log_dir / f'{name}.log'
+        with log.open('wb') as out:
+            popen = subprocess.Popen([executable(name), '--ros-args', *args], env=self.env,
+                                     stdout=out, stderr=subprocess.STDOUT,
+                                     start_new_session=True)
+        proc = NodeProcess(name, popen, log)
+        self.nodes.append(proc)
+        return proc
+
+    def check(self) -> None:
+        """Raise NodeCrashedError if a node has exited."""
+        for n in self.nodes:
+            code = n.popen.poll()
+            if code is not None and not n.expect_exit:
+                raise NodeCrashedError(f'node {n.name} exited with code {code}:\n{n.tail()}')
+
+    def stop(self, *, timeout_s: float = 8.0) -> dict[str, int | None]:
+        """SIGINT every node, then SIGTERM, then SIGKILL; returns the exit codes."""
+        for n in self.nodes:
+            n.expect_exit = True
+        for sig, wait in ((signal.SIGINT, timeout_s), (signal.SIGTERM, 3.0),
+                          (signal.SIGKILL, 3.0)):
+            alive = [n for n in self.nodes if n.popen.poll() is None]
+            if not alive:
+                break
+            for n in alive:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(n.popen.pid, sig)   # its own session: the node and children
+            deadline = time.monotonic() + wait
+            while time.monotonic() < deadline and any(n.popen.poll() is None for n in alive):
+                time.sleep(0.05)
+        return {n.name: n.popen.poll() for n in self.nodes}

@@ -1,0 +1,229 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Run a session: start the node processes, drive the trials in order, record each.
+
+The runner is itself a small rclpy node on the session's private domain: it publishes the
+latched ``trial`` events and watches ``vehicle_state_sampled`` and ``step_ack`` to know when a
+trial is over and its bag is closed. Any node that dies fails the run with its output,
+and every process is stopped whatever happens.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from driver_sim.core.preview import lateral_axis_crossing
+from driver_sim.errors import DriverSimError
+from driver_sim.experiment.processes import ProcessGroup, isolated_env, pick_domain_id
+from driver_sim.experiment.session import Session, Trial
+from driver_sim.io.params_file import params_for
+from driver_sim.io.road_spec import build_road
+
+__all__ = ['ExperimentError', 'ExperimentRunner', 'TrialOutcome', 'git_revision']
+
+_SESSION_GAP_S = 1.0
+
+
+class ExperimentError(DriverSimError, RuntimeError):
+    """A session could not be completed."""
+
+
+@dataclass(frozen=True)
+class TrialOutcome:
+    """Where a trial's bag is and how long it took."""
+
+    trial: Trial
+    bag_path: Path
+    wall_time_s: float
+
+
+def git_revision(repo: Path | None = None) -> str:
+    """``git rev-parse HEAD`` of the source tree, with ``-dirty`` if modified."""
+    root = repo or Path(__file__).resolve().parents[2]
+    try:
+        rev = subprocess.run(['git', '-C', str(root), 'rev-parse', 'HEAD'], check=True,
+                             capture_output=True, text=True, timeout=5).stdout.strip()
+        dirty = subprocess.run(['git', '-C', str(root), 'status', '--porcelain'], check=True,
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+        return rev + ('-dirty' if dirty else '')
+    except (OSError, subprocess.SubprocessError):
+        from importlib.metadata import version
+        return f'driver_sim-{version("driver_sim")}'
+
+
+class ExperimentRunner:
+    """Run one session.
+
+    Parameters
+    ----------
+    session : Session
+        What to run.
+    out_dir : Path
+        Bags go to ``out_dir/<session>/``, node logs and parameter files alongside.
+    domain_id : int, optional
+        ROS_DOMAIN_ID; random in 1..101 by default.
+    storage : {'mcap', 'sqlite3'}
+        Bag storage.
+    progress : callable, optional
+        Called with a line of text per event (trial started, finished, ...).
+    """
+
+    def __init__(self, session: Session, out_dir: str | Path, *, domain_id: int | None = None,
+                 storage: str = 'mcap', progress: Callable[[str], None] | None = None) -> None:
+        self.session = session
+        self.out_dir = Path(out_dir)
+        self.domain_id = domain_id if domain_id is not None else pick_domain_id()
+        self.storage = storage
+        self._say = progress or (lambda _line: None)
+        self.run_dir = self.out_dir / session.name
+        self.accelerated = session.clock_mode == 'accelerated'
+        self.period_s = float(params_for(session.driver).get('sample_period_s', 0.05)) \
+            if session.steering == 'virtual' else 0.05
+
+    # -- parameters -------------------------------------------------------------------
+    def node_parameters(self) -> dict[str, dict[str, Any]]:
+        """Parameters of every node the runner starts (also recorded in each bag)."""
+        s, acc = self.session, self.accelerated
+        steps = int(round(self.period_s * s.rate_hz))
+        mode = s.clock_mode
+        ready = ['lateral_error_monitor', 'recorder'] + (
+            ['virtual_driver'] if s.steering == 'virtual' else [])
+        nodes: dict[str, dict[str, Any]] = {
+            'road_server': {'publish_on_start': False},
+            'vehicle_dynamics': {
+                'rate_hz': float(s.rate_hz), 'clock_mode': mode,
+                'driver_period_s': self.period_s, 'steer_source': s.steering,
+                'auto_start': False, 'lockstep_ready_nodes': ','.join(ready),
+                'lockstep_step_nodes': 'lateral_error_monitor,recorder' if acc else '',
+                'publish_torque': s.steering == 'human'},
+            'lateral_error_monitor': {'clock_mode': mode, 'ack_every_ticks': steps},
+            'recorder': {'out_dir': str(self.out_dir), 'storage': self.storage,
+                         'clock_mode': mode, 'rate_hz': float(s.rate_hz),
+                         'ack_every_ticks': steps, 'auto_trial': False},
+        }
+        if s.steering == 'virtual':
+            nodes['virtual_driver'] = {'clock_mode': mode}
+        for params in nodes.values():
+            params['use_sim_time'] = acc
+        return nodes
+
+    def _write_params(self) -> dict[str, Path]:
+        pdir = self.run_dir / 'params'
+        pdir.mkdir(parents=True, exist_ok=True)
+        files = {}
+        for node, params in self.node_parameters().items():
+            files[node] = pdir / f'{node}.yaml'
+            files[node].write_text(yaml.safe_dump({node: {'ros__parameters': params}}))
+        return files
+
+    def trial_metadata(self, trial: Trial, t0_s: float) -> dict[str, Any]:
+        """Everything worth knowing about a trial, recorded in its bag."""
+        s = self.session
+        meta: dict[str, Any] = {
+            **trial.to_dict(), 'session': s.name, 'subject': s.subject,
+            'steering': s.steering, 'clock_mode': s.clock_mode, 'description': s.description,
+            'road_seed': trial.road.seed, 'width_m': trial.width_m, 'track': trial.track,
+            'vehicle': params_for(s.vehicle), 'vehicle_file': s.vehicle,
+            'node_parameters': self.node_parameters(), 'git_revision': git_revision(),
+            'session_file': s.source, 'start_time_s': t0_s,
+            'driver_period_s': self.period_s, 'rate_hz': s.rate_hz,
+        }
+        if s.steering == 'virtual':
+            meta['driver'] = {'file': s.driver, 'truth': params_for(s.driver, 'virtual_driver')}
+        return meta
+
+    # -- running ----------------------------------------------------------------------
+    def run(self) -> list[TrialOutcome]:
+        """Run every trial; returns where the bags are. Raises ExperimentError on failure."""
+        import rclpy
+        from rclpy.context import Context
+
+        from driver_sim.experiment.runner_node import RunnerNode
+
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        files = self._write_params()
+        log_dir = self.run_dir / 'logs'
+        group = ProcessGroup(isolated_env(self.domain_id, log_dir / 'ros'), log_dir)
+        context = Context()
+        rclpy.init(context=context, domain_id=self.domain_id)
+        node = None
+        outcomes: list[TrialOutcome] = []
+        try:
+            node = RunnerNode(context, accelerated=self.accelerated)
+            self._start_nodes(group, files)
+            self._say(f'{self.session.name}: {len(self.session.trials)} trials, '
+                      f'{self.session.clock_mode}, {self.session.steering} steering, '
+                      f'ROS_DOMAIN_ID={self.domain_id}')
+            t0 = _SESSION_GAP_S
+            for trial in self.session.trials:
+                outcomes.append(self._run_trial(node, group, trial, t0))
+                t0 += trial.duration_s + _SESSION_GAP_S if trial.duration_s else 0.0
+        except DriverSimError as err:
+            raise ExperimentError(f'{self.session.name}: {err}') from err
+        finally:
+            codes = group.stop()
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown(context=context)
+            bad = {k: v for k, v in codes.items() if v not in (0, None)}
+            if bad:
+                self._say(f'nodes exited with non-zero codes: {bad}')
+        return outcomes
+
+    def _start_nodes(self, group: ProcessGroup, files: dict[str, Path]) -> None:
+        s = self.session
+        for name, path in files.items():
+            extra: list[str] = []
+            if name in ('vehicle_dynamics', 'virtual_driver', 'lateral_error_monitor'):
+                extra += ['--params-file', s.vehicle]
+            if name == 'virtual_driver':
+                extra += ['--params-file', s.driver]
+            group.start(name, [*extra, '--params-file', str(path)])
+
+    def _run_trial(self, node: Any, group: ProcessGroup, trial: Trial,
+                   t0_s: float) -> TrialOutcome:
+        wall0 = time.monotonic()
+        meta = self.trial_metadata(trial, t0_s)
+        node.reset(trial.index)
+        node.publish_trial('start', self.session.name, trial, meta, t0_s)
+        self._say(f'trial {trial.index} (track {trial.track}): {trial.speed_mps:g} m/s, '
+                  f'width {trial.width_m:g} m, road seed {trial.road.seed}')
+        road = build_road(trial.road) if trial.speed_mps <= 0.0 else None
+        s_hint: float | None = None
+        started = time.monotonic()
+        while True:
+            group.check()
+            node.spin(0.05)
+            if not node.started and time.monotonic() - started > 120.0:
+                raise ExperimentError(f'trial {trial.index} did not start within 120 s; '
+                                      f'see {self.run_dir / "logs"}')
+            if node.done:
+                break
+            if road is not None and node.last_state is not None:   # free speed: end of road
+                st = node.last_state
+                s_hint = lateral_axis_crossing(road, st.x_m, st.y_m, st.yaw_rad, s_hint_m=s_hint)
+                if s_hint >= road.s_m[-1] - 5.0:
+                    break
+        if self.accelerated:
+            node.wait_for(lambda: node.recorder_tick >= node.final_tick, group, 60.0,
+                          'the recorder to write the last tick')
+        else:
+            node.spin(0.5)   # let the last real-time messages arrive
+        node.publish_trial('end', self.session.name, trial, meta, t0_s)
+        node.wait_for(lambda: node.closed, group, 60.0, 'the recorder to close the bag')
+        wall = time.monotonic() - wall0
+        self._say(f'trial {trial.index} done in {wall:.1f} s wall')
+        return TrialOutcome(trial, self._find_bag(trial), wall)
+
+    def _find_bag(self, trial: Trial) -> Path:
+        base = self.out_dir / self.session.name.replace(' ', '_')
+        candidates = sorted(base.glob(f'trial_{trial.index:02d}_track_{trial.track:02d}*'))
+        if not candidates:
+            raise ExperimentError(f'no bag for trial {trial.index} under {base}')
+        return candidates[-1]

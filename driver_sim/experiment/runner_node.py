@@ -1,0 +1,84 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The experiment runner's own rclpy node: trial events out, progress in."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from rclpy.context import Context
+from rclpy.node import Node
+
+from driver_sim.experiment.processes import ProcessGroup
+from driver_sim.experiment.session import Trial
+from driver_sim.nodes import convert
+from driver_sim.nodes.common import ACK_QOS, ACK_TOPIC, LATCHED_QOS, stream_qos
+from driver_sim_msgs.msg import StepAck, TrialEvent, VehicleState
+
+__all__ = ['RunnerNode']
+
+
+class RunnerNode(Node):
+    """Publish trial events; watch the vehicle and the recorder."""
+
+    def __init__(self, context: Context, *, accelerated: bool) -> None:
+        super().__init__('experiment_runner', context=context)
+        self._executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        self._executor.add_node(self)
+        self._pub = self.create_publisher(TrialEvent, 'trial', LATCHED_QOS)
+        mode = 'accelerated' if accelerated else 'realtime'
+        self.create_subscription(VehicleState, 'vehicle_state_sampled', self._on_state,
+                                 stream_qos(mode))
+        self.create_subscription(StepAck, ACK_TOPIC, self._on_ack, ACK_QOS)
+        self.reset(-1)
+
+    def reset(self, trial_index: int) -> None:
+        """Forget the previous trial's progress."""
+        self.trial_index = trial_index
+        self.started = self.done = self.closed = False
+        self.final_tick = 0
+        self.recorder_tick = -1
+        self.last_state: VehicleState | None = None
+
+    def publish_trial(self, event: str, session: str, trial: Trial, meta: dict[str, Any],
+                      t0_s: float) -> None:
+        """Latched TrialEvent (start or end)."""
+        self._pub.publish(convert.trial_event(
+            session=session, index=trial.index, event=event, speed_mps=trial.speed_mps,
+            warmup_s=trial.warmup_s, metadata=meta, t_s=t0_s))
+
+    def _on_state(self, msg: VehicleState) -> None:
+        if msg.trial_index != self.trial_index:
+            return
+        self.started = True
+        self.last_state = msg
+        if msg.trial_done:
+            self.done, self.final_tick = True, int(msg.tick)
+
+    def _on_ack(self, msg: StepAck) -> None:
+        if msg.node_name != 'recorder' or msg.trial_index != self.trial_index:
+            return
+        if msg.status == 'step':
+            self.recorder_tick = max(self.recorder_tick, int(msg.tick))
+        elif msg.status == 'closed':
+            self.closed = True
+
+    def spin(self, duration_s: float) -> None:
+        """Process callbacks for `duration_s`."""
+        end = time.monotonic() + duration_s
+        while time.monotonic() < end:
+            self._executor.spin_once(timeout_sec=min(0.05, max(end - time.monotonic(), 0.0)))
+
+    def wait_for(self, condition: Callable[[], bool], group: ProcessGroup, timeout_s: float,
+                 what: str) -> None:
+        """Spin until `condition`, checking the nodes are alive."""
+        from driver_sim.experiment.runner import ExperimentError
+
+        end = time.monotonic() + timeout_s
+        while not condition():
+            group.check()
+            if time.monotonic() > end:
+                raise ExperimentError(f'timed out after {timeout_s:g} s waiting for {what}')
+            self.spin(0.05)

@@ -1,0 +1,200 @@
+# SPDX-License-Identifier: Apache-2.0
+"""rosbag2 files with rosbags: the topic table, a kill-tolerant writer and readers.
+
+No ROS needed: the custom types are registered from the same ``.msg`` text rosidl builds
+(``msg_defs/``, shipped inside the package as ``driver_sim/io/interfaces``), so bags decode
+anywhere. Each bag embeds its message definitions (MCAP schemas / sqlite3
+``message_definitions``), so other tools need no registration either.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
+
+from driver_sim.errors import BagFormatError, ConfigError
+
+__all__ = [
+    'INTERFACE_PACKAGE',
+    'STORAGES',
+    'TOPIC_TYPES',
+    'TRIAL_METADATA_KEY',
+    'BagWriter',
+    'interface_dir',
+    'read_bag_metadata',
+    'typestore',
+]
+
+INTERFACE_PACKAGE = 'driver_sim_msgs'
+TRIAL_METADATA_KEY = 'driver_sim.trial'
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+
+#: Every graph topic the recorder knows, with its type (names relative to the namespace).
+TOPIC_TYPES: dict[str, str] = {
+    'trial': 'driver_sim_msgs/msg/TrialEvent',
+    'road': 'driver_sim_msgs/msg/Road',
+    'vehicle_state': 'driver_sim_msgs/msg/VehicleState',
+    'steer_cmd': 'driver_sim_msgs/msg/SteerCommand',
+    'pedals': 'driver_sim_msgs/msg/Pedals',
+    'torque_demand': 'driver_sim_msgs/msg/TorqueDemand',
+    'lateral_error': 'driver_sim_msgs/msg/LateralError',
+    'driver_internals': 'driver_sim_msgs/msg/DriverInternals',
+    'wheel_state': 'driver_sim_msgs/msg/WheelState',
+    'vehicle_pose': 'geometry_msgs/msg/PoseStamped',
+    'road_markers': 'visualization_msgs/msg/MarkerArray',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+}
+
+
+def interface_dir() -> Path:
+    """Directory holding ``msg/*.msg`` of driver_sim_msgs.
+
+    Looks in the package (``driver_sim/io/interfaces``, put there by ``setup.py``), the
+    source tree (``msg_defs/``), then ``$AMENT_PREFIX_PATH/share/driver_sim_msgs``.
+    """
+    here = Path(__file__).resolve().parent
+    candidates = [here / 'interfaces', here.parent.parent / 'msg_defs']
+    candidates += [Path(p) / 'share' / INTERFACE_PACKAGE
+                   for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    for c in candidates:
+        if (c / 'msg').is_dir() and any((c / 'msg').glob('*.msg')):
+            return c
+    raise ConfigError('cannot find the driver_sim_msgs .msg files (looked in '
+                      f'{", ".join(map(str, candidates))}); reinstall driver_sim')
+
+
+_STORE: Typestore | None = None
+
+
+def typestore() -> Typestore:
+    """The Jazzy typestore with driver_sim_msgs registered (built once)."""
+    global _STORE
+    if _STORE is None:
+        store = get_typestore(Stores.ROS2_JAZZY)
+        types: dict[str, Any] = {}
+        for f in sorted((interface_dir() / 'msg').glob('*.msg')):
+            types.update(get_types_from_msg(f.read_text(), f'{INTERFACE_PACKAGE}/msg/{f.stem}'))
+        store.register(types)
+        _STORE = store
+    return _STORE
+
+
+class BagWriter:
+    """One rosbag2 (one trial), flushed often enough to survive SIGKILL.
+
+    MCAP: rosbags buffers a whole 1 MiB chunk in memory, so `flush` closes the pending
+    chunk and flushes the file; sqlite3: rosbags holds one transaction open, so `flush`
+    commits. Both use rosbags internals (``Writer.storage``), pinned at 0.11.9 and tested
+    by ``test/io/test_bag.py``. After a kill, ``driver-sim bag salvage`` rebuilds the bag.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory to create (must not exist).
+    topics : dict
+        topic -> message type (``TOPIC_TYPES`` entries).
+    storage : {'mcap', 'sqlite3'}
+        Storage plugin.
+    custom_data : dict, optional
+        Written to metadata.yaml ``custom_data`` (string values).
+    """
+
+    def __init__(self, path: str | Path, topics: dict[str, str], *, storage: str = 'mcap',
+                 custom_data: dict[str, str] | None = None) -> None:
+        if storage not in STORAGES:
+            raise ConfigError(f'unknown storage {storage!r}; valid: {", ".join(STORAGES)}')
+        self.path, self.storage = Path(path), storage
+        if self.path.exists():
+            raise ConfigError(f'{self.path} exists already, not overwriting')
+        self._writer = Writer(self.path, version=9, storage_plugin=STORAGES[storage])
+        for k, v in (custom_data or {}).items():
+            self._writer.set_custom_data(k, v)
+        self._writer.open()
+        store = typestore()
+        self._conns = {t: self._writer.add_connection(t, mt, typestore=store)
+                       for t, mt in topics.items()}
+        self.message_count = 0
+
+    def write(self, topic: str, t_ns: int, raw: bytes | memoryview) -> None:
+        """Append serialized CDR `raw` on `topic` at log time `t_ns`."""
+        self._writer.write(self._conns[topic], int(t_ns), raw)
+        self.message_count += 1
+
+    def set_custom_data(self, key: str, value: str) -> None:
+        """Add to metadata.yaml custom_data (written on close)."""
+        self._writer.set_custom_data(key, value)
+
+    def flush(self) -> None:
+        """Make everything written so far survive a SIGKILL of this process."""
+        store = self._writer.storage
+        if store is None:
+            return
+        if self.storage == 'mcap':
+            if store.chunk.bio.tell():
+                store.close_chunk()
+            store.bio.flush()
+        else:
+            store.conn.commit()
+
+    def close(self) -> None:
+        """Finish the bag (index, summary, metadata.yaml)."""
+        if self._writer.storage is not None:
+            self._writer.close()
+
+
+@dataclass(frozen=True, slots=True)
+class BagMetadata:
+    """What metadata.yaml says about a bag."""
+
+    path: Path
+    storage: str
+    message_count: int
+    topics: dict[str, str]
+    custom_data: dict[str, str]
+
+    @property
+    def trial(self) -> dict[str, Any]:
+        """The trial metadata written by the recorder (empty if none)."""
+        text = self.custom_data.get(TRIAL_METADATA_KEY, '')
+        return json.loads(text) if text else {}
+
+
+def read_bag_metadata(path: str | Path) -> BagMetadata:
+    """Parse a bag's metadata.yaml.
+
+    Raises
+    ------
+    BagFormatError
+        If there is no readable metadata.yaml (a killed recorder: salvage the bag).
+    """
+    p = Path(path)
+    meta = p / 'metadata.yaml'
+    try:
+        doc = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
+    except FileNotFoundError:
+        raise BagFormatError(f'{p} has no metadata.yaml: the recorder did not close it; run '
+                             f'`driver-sim bag salvage {p}`') from None
+    except (yaml.YAMLError, KeyError, TypeError) as err:
+        raise BagFormatError(f'{meta} is not rosbag2 metadata ({err})') from err
+    topics = {t['topic_metadata']['name']: t['topic_metadata']['type']
+              for t in doc.get('topics_with_message_count', [])}
+    return BagMetadata(p, doc.get('storage_identifier', ''), int(doc.get('message_count', 0)),
+                       topics, dict(doc.get('custom_data') or {}))
+
+
+def iter_raw(path: str | Path) -> Iterator[tuple[str, str, int, bytes]]:
+    """(topic, type, log time [ns], CDR bytes) of every message, in log-time order."""
+    from rosbags.rosbag2 import Reader
+
+    with Reader(Path(path)) as reader:
+        for conn, t, raw in reader.messages():
+            yield conn.topic, conn.msgtype, t, raw

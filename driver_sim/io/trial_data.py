@@ -1,0 +1,171 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Read a trial's bag into arrays, with no ROS (rosbags + the packaged .msg definitions)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from driver_sim.core.conventions import DEG_PER_RAD
+from driver_sim.core.lateral_error import lane_departure
+from driver_sim.core.road import Road
+from driver_sim.errors import BagFormatError
+from driver_sim.io.bag import iter_raw, read_bag_metadata, typestore
+
+__all__ = ['TrialData', 'load_trial', 'trial_summary']
+
+FloatArray = npt.NDArray[np.float64]
+
+_FIELDS: dict[str, tuple[str, ...]] = {
+    'vehicle_state': ('tick', 'x_m', 'y_m', 'yaw_rad', 'lateral_velocity_mps', 'yaw_rate_radps',
+                      'speed_mps', 'steer_wheel_angle_rad', 'throttle', 'steer_input_stale'),
+    'steer_cmd': ('source', 'steer_wheel_angle_rad', 'steer_wheel_rate_radps', 'stale'),
+    'lateral_error': ('s_m', 'lateral_error_m', 'heading_error_rad', 'lane_width_m',
+                      'lane_departure', 'warmup'),
+    'driver_internals': ('s_p0_m', 'lqr_output_rad', 'nms_input_rad', 'noise_rad',
+                         'steer_wheel_angle_rad', 'design_speed_mps', 'preview_spacing_m'),
+    'pedals': ('throttle_ratio', 'brake_ratio'),
+    'torque_demand': ('column_torque_nm',),
+}
+
+
+@dataclass(frozen=True)
+class TrialData:
+    """A trial as arrays; each stream is a dict field name -> (n,) array plus ``time_s``.
+
+    Attributes
+    ----------
+    path : Path
+        The bag.
+    metadata : dict
+        The recorder's trial metadata (session, subject, speed, width, driver truth, ...).
+    road : Road or None
+        The road driven.
+    streams : dict
+        topic -> {field -> array}; ``driver_internals`` also has ``preview_offsets_m``
+        (n, n_p + 1).
+    message_counts : dict
+        topic -> number of messages.
+    """
+
+    path: Path
+    metadata: dict[str, Any]
+    road: Road | None
+    streams: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    message_counts: dict[str, int] = field(default_factory=dict)
+
+    def stream(self, topic: str) -> dict[str, np.ndarray]:
+        """The arrays of `topic`, or BagFormatError naming what is missing."""
+        s = self.streams.get(topic)
+        if not s or s['time_s'].size == 0:
+            have = ', '.join(t for t, c in self.message_counts.items() if c) or 'none'
+            raise BagFormatError(f'{self.path} has no {topic} messages (topics with data: '
+                                 f'{have})')
+        return s
+
+
+def load_trial(path: str | Path, *, topics: tuple[str, ...] | None = None) -> TrialData:
+    """Read a trial bag written by the recorder (or ``driver-sim simulate --out``).
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory.
+    topics : tuple of str, optional
+        Only these streams (default: all known).
+
+    Returns
+    -------
+    TrialData
+        Arrays per stream, the road and the trial metadata.
+
+    Raises
+    ------
+    BagFormatError
+        If the bag is missing, truncated or corrupt (the message says to salvage it).
+    """
+    p = Path(path)
+    meta = read_bag_metadata(p)
+    store = typestore()
+    wanted = set(topics or _FIELDS) | {'road', 'trial'}
+    rows: dict[str, list[tuple[float, Any]]] = {t: [] for t in wanted}
+    counts: dict[str, int] = {}
+    road_msg = None
+    try:
+        for topic, msgtype, t_ns, raw in iter_raw(p):
+            counts[topic] = counts.get(topic, 0) + 1
+            if topic not in wanted:
+                continue
+            msg = store.deserialize_cdr(raw, msgtype)
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 \
+                if hasattr(msg, 'header') else t_ns * 1e-9
+            if topic == 'road':
+                road_msg = msg
+            else:
+                rows[topic].append((stamp, msg))
+    except BagFormatError:
+        raise
+    except Exception as err:   # rosbags raises many types on damaged files
+        raise BagFormatError(f'{p} cannot be read ({type(err).__name__}: {err}); if the '
+                             f'recorder was killed, run `driver-sim bag salvage {p}`') from err
+    streams = {}
+    for topic, items in rows.items():
+        if topic not in _FIELDS:
+            continue
+        items.sort(key=lambda r: r[0])
+        cols = {'time_s': np.array([r[0] for r in items])}
+        for name in _FIELDS[topic]:
+            cols[name] = np.array([getattr(r[1], name) for r in items])
+        if topic == 'driver_internals':
+            cols['preview_offsets_m'] = np.array([np.asarray(r[1].preview_offsets_m)
+                                                  for r in items])
+        streams[topic] = cols
+    road = None
+    if road_msg is not None:
+        road = Road(np.asarray(road_msg.s_m), np.asarray(road_msg.heading_rad),
+                    np.asarray(road_msg.width_m), road_msg.x0_m, road_msg.y0_m, road_msg.name,
+                    json.loads(road_msg.metadata_json or '{}'))
+    return TrialData(p, meta.trial, road, streams, counts)
+
+
+def trial_summary(data: TrialData, *, vehicle_width_m: float = 2.0) -> dict[str, float]:
+    """RMS steer, 95th percentiles and time out of lane after the warm-up (section 5.4.1).
+
+    Parameters
+    ----------
+    data : TrialData
+        A loaded trial.
+    vehicle_width_m : float, optional
+        W_v.
+
+    Returns
+    -------
+    dict
+        ``rms_steer_deg``, ``p95_steer_deg``, ``p95_lateral_error_m``,
+        ``p95_heading_error_deg``, ``buzzer_time_s``, ``duration_s``, ``states``.
+    """
+    vs = data.stream('vehicle_state')
+    le = data.stream('lateral_error')
+    t0 = vs['time_s'][0]
+    warm = float(data.metadata.get('warmup_s', 0.0))
+    keep_v = vs['time_s'] >= t0 + warm
+    keep_e = le['time_s'] >= t0 + warm
+    steer = vs['steer_wheel_angle_rad'][keep_v]
+    e = le['lateral_error_m'][keep_e]
+    dt = np.diff(le['time_s'][keep_e], append=le['time_s'][keep_e][-1:])
+    out = lane_departure(e, le['lane_width_m'][keep_e], vehicle_width_m)
+    return {
+        'rms_steer_deg': float(np.sqrt(np.mean(steer ** 2)) * DEG_PER_RAD),
+        'p95_steer_deg': float(np.percentile(np.abs(steer), 95) * DEG_PER_RAD),
+        'p95_lateral_error_m': float(np.percentile(np.abs(e), 95)),
+        'p95_heading_error_deg': float(
+            np.percentile(np.abs(le['heading_error_rad'][keep_e]), 95) * DEG_PER_RAD),
+        'buzzer_time_s': float(np.sum(dt[out])),
+        'duration_s': float(vs['time_s'][-1] - t0),
+        'states': int(vs['time_s'].size),
+    }

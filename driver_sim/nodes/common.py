@@ -1,0 +1,203 @@
+# SPDX-License-Identifier: Apache-2.0
+"""What every node shares: QoS, parameter declaration, diagnostics and ``main``."""
+
+from __future__ import annotations
+
+import dataclasses
+import signal
+import sys
+import threading
+import traceback
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+from rclpy.signals import SignalHandlerOptions
+
+from driver_sim.core.vehicle_model import VehicleParams
+from driver_sim.errors import ConfigError, DriverSimError
+
+__all__ = [
+    'ACK_QOS',
+    'ACK_TOPIC',
+    'CLOCK_MODES',
+    'LATCHED_QOS',
+    'Diagnostics',
+    'declare',
+    'declare_vehicle',
+    'make_executor',
+    'run_node',
+    'stream_qos',
+]
+
+CLOCK_MODES = ('realtime', 'accelerated')
+ACK_TOPIC = 'step_ack'
+
+#: Road geometry, trial events: reliable, and late joiners get the last one.
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         history=HistoryPolicy.KEEP_LAST)
+#: Lock-step acknowledgements; transient local so a node that joins late still sees the
+#: "ready" of the others.
+ACK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     history=HistoryPolicy.KEEP_LAST)
+#: Accelerated mode: nothing may be dropped; the lock-step bounds the backlog far below this.
+_LOCKSTEP_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE,
+                           history=HistoryPolicy.KEEP_LAST)
+
+
+#: Real time: sensor-data semantics (best effort, never blocks the 500 Hz loop) with a
+#: deeper history than qos_profile_sensor_data's 5, so a busy subscriber rides out bursts.
+_REALTIME_QOS = QoSProfile(depth=200, reliability=qos_profile_sensor_data.reliability,
+                           durability=qos_profile_sensor_data.durability,
+                           history=HistoryPolicy.KEEP_LAST)
+
+
+def stream_qos(clock_mode: str) -> QoSProfile:
+    """QoS of the 20-500 Hz streams: sensor data in real time, reliable when lock-step."""
+    return _REALTIME_QOS if clock_mode == 'realtime' else _LOCKSTEP_QOS
+
+
+def _descriptor(description: str, low: float | None, high: float | None, value: Any,
+                read_only: bool) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=description, read_only=read_only)
+    if low is not None and high is not None:
+        if isinstance(value, bool):
+            pass
+        elif isinstance(value, int):
+            d.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
+        elif isinstance(value, float):
+            d.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                         to_value=float(high), step=0.0)]
+    return d
+
+
+def declare(node: Node, name: str, default: Any, description: str, *,
+            low: float | None = None, high: float | None = None,
+            read_only: bool = True) -> Any:
+    """Declare one parameter with a descriptor and return its value.
+
+    Out-of-range or mistyped values (a YAML ``25`` for a float) make rclpy raise; that is
+    turned into a ConfigError naming the parameter, so the node exits at start-up.
+    """
+    try:
+        return node.declare_parameter(
+            name, default, _descriptor(description, low, high, default, read_only)).value
+    except Exception as err:   # rclpy raises several unrelated types here
+        raise ConfigError(f'parameter {name!r} of node {node.get_name()!r}: {err}; '
+                          f'({description})') from err
+
+
+_VEHICLE_DOC = {
+    'cornering_stiffness_front_npr': ('C_f [N/rad], Table A.6.2', 1e3, 1e7),
+    'cornering_stiffness_rear_npr': ('C_r [N/rad], Table A.6.2', 1e3, 1e7),
+    'cg_to_front_axle_m': ('a [m]', 0.1, 10.0),
+    'cg_to_rear_axle_m': ('b [m]', 0.1, 10.0),
+    'mass_kg': ('M [kg]', 10.0, 1e5),
+    'yaw_inertia_kgm2': ('I [kg m^2]', 1.0, 1e6),
+    'steering_ratio': ('K_sw, wheel angle per road-wheel angle [-]', 1.0, 100.0),
+    'vehicle_width_m': ('W_v [m]', 0.1, 5.0),
+    'column_stiffness_nm_per_rad': ('K_col [N m/rad] (0.08 N m/deg)', 0.0, 100.0),
+    'column_damping_nms_per_rad': ('lambda_col [N m s/rad] (0.004 N m s/deg)', 0.0, 100.0),
+    'column_inertia_kgm2': ('wheel + column inertia [kg m^2]', 0.0, 10.0),
+    'max_power_w': ('P_max [W], Appendix B', 1.0, 1e8),
+    'drag_coefficient_kgpm': ('A C_d [N/(m/s)^2], Appendix B', 0.0, 100.0),
+    'rolling_resistance_n': ('F_roll [N]', 0.0, 1e5),
+    'max_accel_mps2': ('traction limit [m/s^2], Appendix B: 1 g', 0.1, 100.0),
+}
+
+
+def declare_vehicle(node: Node) -> VehicleParams:
+    """Declare every VehicleParams field (params/vehicle.yaml) and build the dataclass."""
+    values = {}
+    for f in dataclasses.fields(VehicleParams):
+        doc, low, high = _VEHICLE_DOC[f.name]
+        values[f.name] = declare(node, f.name, float(f.default), doc, low=low, high=high)
+    return VehicleParams(**values)
+
+
+class Diagnostics:
+    """Publishes one DiagnosticStatus for a node on /diagnostics at 1 Hz (wall time)."""
+
+    def __init__(self, node: Node, name: str,
+                 values: Callable[[], tuple[int, str, dict[str, Any]]]) -> None:
+        self._node, self._name, self._values = node, name, values
+        self._pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        node.create_timer(1.0, self.publish, clock=rclpy.clock.Clock())
+
+    def publish(self) -> None:
+        """Publish now (also called on demand, e.g. on a fault)."""
+        level, message, values = self._values()
+        msg = DiagnosticArray()
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        status = DiagnosticStatus(level=bytes([level]), name=self._name, message=message,
+                                  hardware_id=self._node.get_fully_qualified_name())
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        msg.status = [status]
+        self._pub.publish(msg)
+
+
+def make_executor() -> rclpy.executors.Executor:
+    """The events executor (2-3x less CPU at 500 Hz, notes section 5), else single-threaded."""
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:   # older rclpy
+        return rclpy.executors.SingleThreadedExecutor()
+    return EventsExecutor()
+
+
+def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> None:
+    """``main`` of every node (Jazzy form): build, spin, shut down; exit 2 on bad config.
+
+    Parameters
+    ----------
+    factory : callable
+        Builds the node (after ``rclpy.init``).
+    name : str
+        Node name for messages when the node cannot even be built.
+    args : list of str, optional
+        Command line (``--ros-args ...``).
+    """
+    # Our own SIGINT/SIGTERM handling: the events executor's spin() ignores rclpy's
+    # handlers (checked on rclpy 7.1.6), so spin_once in a loop that watches a flag.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    node = None
+    code = 0
+    try:
+        node = factory()
+        executor = make_executor()
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except DriverSimError as err:
+        print(f'[{name}] fatal: {err}', file=sys.stderr, flush=True)
+        code = 2
+    except Exception:
+        traceback.print_exc()
+        code = 1
+    finally:
+        if node is not None:
+            closer = getattr(node, 'close', None)
+            if closer is not None:
+                closer()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if code:
+        sys.exit(code)

@@ -1,0 +1,247 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Messages <-> core values. The only module that imports both driver_sim_msgs and core."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, PoseStamped
+from nav_msgs.msg import Path
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from driver_sim.core.lateral_error import LateralErrorSample
+from driver_sim.core.lqr_driver import DriverStep
+from driver_sim.core.road import Road
+from driver_sim_msgs.msg import (
+    DriverInternals,
+    LateralError,
+    SteerCommand,
+    StepAck,
+    TorqueDemand,
+    TrialEvent,
+    VehicleState,
+)
+from driver_sim_msgs.msg import Road as RoadMsg
+
+__all__ = [
+    'FRAME_ID',
+    'ack',
+    'driver_internals',
+    'lateral_error',
+    'pose',
+    'road_from_msg',
+    'road_markers',
+    'road_msg',
+    'road_path',
+    'seconds',
+    'stamp',
+    'steer_command',
+    'torque_demand',
+    'trial_event',
+    'trial_from_msg',
+    'vehicle_state',
+    'vehicle_state_array',
+]
+
+FRAME_ID = 'map'
+
+
+def stamp(t_s: float) -> Time:
+    """builtin_interfaces/Time of `t_s` seconds, rounded to the nanosecond."""
+    ns = int(round(t_s * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def seconds(t: Time) -> float:
+    """Seconds of a builtin_interfaces/Time."""
+    return t.sec + t.nanosec * 1e-9
+
+
+def road_msg(road: Road, *, trial_index: int, vehicle_width_m: float, t_s: float) -> RoadMsg:
+    """Road message of `road` (README, road file format)."""
+    msg = RoadMsg()
+    msg.header.stamp = stamp(t_s)
+    msg.header.frame_id = FRAME_ID
+    msg.trial_index = int(trial_index)
+    msg.name = road.name
+    msg.x0_m, msg.y0_m = road.x0_m, road.y0_m
+    msg.s_m = road.s_m.tolist()
+    msg.heading_rad = road.heading_rad.tolist()
+    msg.width_m = road.width_m.tolist()
+    msg.vehicle_width_m = float(vehicle_width_m)
+    msg.metadata_json = json.dumps(road.metadata, default=float)
+    return msg
+
+
+def road_from_msg(msg: RoadMsg) -> Road:
+    """The core Road of a Road message."""
+    return Road(np.asarray(msg.s_m), np.asarray(msg.heading_rad), np.asarray(msg.width_m),
+                msg.x0_m, msg.y0_m, msg.name, json.loads(msg.metadata_json or '{}'))
+
+
+def _edge_points(road: Road, offset_m: np.ndarray, s: np.ndarray) -> list[Point]:
+    x, y = road.position_at(s)
+    psi = road.heading_at(s)
+    return [Point(x=float(a - o * np.sin(h)), y=float(b + o * np.cos(h)), z=0.0)
+            for a, b, h, o in zip(x, y, psi, offset_m)]
+
+
+def road_markers(road: Road, *, t_s: float, spacing_m: float = 2.0) -> MarkerArray:
+    """Spine and lane edges as LINE_STRIP markers (Foxglove / RViz)."""
+    s = np.arange(road.s_m[0], road.s_m[-1] + spacing_m, spacing_m)
+    half = road.width_at(s) / 2.0
+    out = MarkerArray()
+    specs = (('spine', np.zeros_like(s), (1.0, 1.0, 0.0)),
+             ('left_edge', half, (1.0, 1.0, 1.0)), ('right_edge', -half, (1.0, 1.0, 1.0)))
+    for i, (ns, offset, rgb) in enumerate(specs):
+        m = Marker()
+        m.header.stamp = stamp(t_s)
+        m.header.frame_id = FRAME_ID
+        m.ns, m.id, m.type, m.action = ns, i, Marker.LINE_STRIP, Marker.ADD
+        m.scale.x = 0.15
+        m.pose.orientation.w = 1.0
+        m.color = ColorRGBA(r=rgb[0], g=rgb[1], b=rgb[2], a=1.0)
+        m.points = _edge_points(road, offset, s)
+        out.markers.append(m)
+    return out
+
+
+def road_path(road: Road, *, t_s: float, spacing_m: float = 2.0) -> Path:
+    """The spine as nav_msgs/Path."""
+    s = np.arange(road.s_m[0], road.s_m[-1] + spacing_m, spacing_m)
+    x, y = road.position_at(s)
+    psi = road.heading_at(s)
+    path = Path()
+    path.header.stamp = stamp(t_s)
+    path.header.frame_id = FRAME_ID
+    for a, b, h in zip(x, y, psi):
+        p = PoseStamped()
+        p.header = path.header
+        p.pose.position.x, p.pose.position.y = float(a), float(b)
+        p.pose.orientation.z, p.pose.orientation.w = float(np.sin(h / 2)), float(np.cos(h / 2))
+        path.poses.append(p)
+    return path
+
+
+def vehicle_state(state: np.ndarray, *, t_s: float, trial_index: int, tick: int,
+                  steer_rad: float, throttle: float, accel_mps2: float, stale: bool,
+                  done: bool) -> VehicleState:
+    """VehicleState of a core state vector ``[x, y, yaw, v, omega, U, ...]``."""
+    msg = VehicleState()
+    msg.header.stamp = stamp(t_s)
+    msg.header.frame_id = FRAME_ID
+    msg.trial_index, msg.tick = int(trial_index), int(tick)
+    (msg.x_m, msg.y_m, msg.yaw_rad, msg.lateral_velocity_mps, msg.yaw_rate_radps,
+     msg.speed_mps) = (float(v) for v in state[:6])
+    msg.longitudinal_accel_mps2 = float(accel_mps2)
+    msg.steer_wheel_angle_rad = float(steer_rad)
+    msg.throttle = float(throttle)
+    msg.steer_input_stale = bool(stale)
+    msg.trial_done = bool(done)
+    return msg
+
+
+def vehicle_state_array(msg: VehicleState) -> np.ndarray:
+    """``[x, y, yaw, v, omega, U]`` of a VehicleState."""
+    return np.array([msg.x_m, msg.y_m, msg.yaw_rad, msg.lateral_velocity_mps,
+                     msg.yaw_rate_radps, msg.speed_mps])
+
+
+def pose(state: np.ndarray, *, t_s: float) -> PoseStamped:
+    """Decimated pose for visualisation."""
+    p = PoseStamped()
+    p.header.stamp = stamp(t_s)
+    p.header.frame_id = FRAME_ID
+    p.pose.position.x, p.pose.position.y = float(state[0]), float(state[1])
+    p.pose.orientation.z = float(np.sin(state[2] / 2))
+    p.pose.orientation.w = float(np.cos(state[2] / 2))
+    return p
+
+
+def torque_demand(torque_nm: float, *, t_s: float) -> TorqueDemand:
+    """TorqueDemand for the wheel motor."""
+    msg = TorqueDemand()
+    msg.header.stamp = stamp(t_s)
+    msg.column_torque_nm = float(torque_nm)
+    return msg
+
+
+def steer_command(angle_rad: float, rate_radps: float, *, source: int, stamp_msg: Time,
+                  stale: bool = False) -> SteerCommand:
+    """SteerCommand, stamped with the vehicle state (or CAN frame) it answers."""
+    msg = SteerCommand()
+    msg.header.stamp = stamp_msg
+    msg.source = int(source)
+    msg.steer_wheel_angle_rad = float(angle_rad)
+    msg.steer_wheel_rate_radps = float(rate_radps)
+    msg.stale = bool(stale)
+    return msg
+
+
+def lateral_error(sample: LateralErrorSample, *, stamp_msg: Time, width_m: float,
+                  margin_m: float, departure: bool, p95_e_m: float, p95_heading_rad: float,
+                  buzzer_time_s: float, warmup: bool) -> LateralError:
+    """LateralError of an online sample."""
+    msg = LateralError()
+    msg.header.stamp = stamp_msg
+    msg.header.frame_id = FRAME_ID
+    msg.s_m = float(sample.s_m)
+    msg.lateral_error_m = float(sample.lateral_error_m)
+    msg.heading_error_rad = float(sample.heading_error_rad)
+    msg.lane_width_m, msg.lane_margin_m = float(width_m), float(margin_m)
+    msg.lane_departure = bool(departure)
+    msg.p95_lateral_error_m, msg.p95_heading_error_rad = float(p95_e_m), float(p95_heading_rad)
+    msg.buzzer_time_s = float(buzzer_time_s)
+    msg.warmup = bool(warmup)
+    return msg
+
+
+def driver_internals(step: DriverStep, *, stamp_msg: Time, model: str, speed_mps: float,
+                     spacing_m: float, s_p0_m: float, offsets_m: np.ndarray) -> DriverInternals:
+    """DriverInternals of one driver sample."""
+    msg = DriverInternals()
+    msg.header.stamp = stamp_msg
+    msg.model = model
+    msg.design_speed_mps = float(speed_mps)
+    msg.preview_spacing_m = float(spacing_m)
+    msg.s_p0_m = float(s_p0_m)
+    msg.preview_offsets_m = offsets_m.tolist()
+    msg.lqr_output_rad = float(step.lqr_output_rad)
+    msg.nms_input_rad = float(step.nms_input_rad)
+    msg.noise_rad = float(step.noise_rad)
+    msg.steer_wheel_angle_rad = float(step.steer_wheel_angle_rad)
+    msg.saturated = bool(step.saturated)
+    return msg
+
+
+def trial_event(*, session: str, index: int, event: str, speed_mps: float, warmup_s: float,
+                metadata: dict[str, Any], t_s: float) -> TrialEvent:
+    """TrialEvent published by the experiment runner."""
+    msg = TrialEvent()
+    msg.header.stamp = stamp(t_s)
+    msg.session, msg.trial_index, msg.event = session, int(index), event
+    msg.speed_mps, msg.warmup_s = float(speed_mps), float(warmup_s)
+    msg.metadata_json = json.dumps(metadata, default=str)
+    return msg
+
+
+def trial_from_msg(msg: TrialEvent) -> dict[str, Any]:
+    """The metadata of a TrialEvent, with its fixed fields merged in."""
+    meta: dict[str, Any] = json.loads(msg.metadata_json or '{}')
+    meta.update(session=msg.session, trial_index=int(msg.trial_index), event=msg.event,
+                speed_mps=float(msg.speed_mps), warmup_s=float(msg.warmup_s),
+                start_time_s=seconds(msg.header.stamp))
+    return meta
+
+
+def ack(*, node_name: str, trial_index: int, tick: int, status: str, t_s: float) -> StepAck:
+    """StepAck."""
+    msg = StepAck()
+    msg.header.stamp = stamp(t_s)
+    msg.node_name, msg.trial_index, msg.tick, msg.status = node_name, int(trial_index), \
+        int(tick), status
+    return msg

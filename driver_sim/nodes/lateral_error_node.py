@@ -1,0 +1,99 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Lateral-error monitor: Appendix D online at the vehicle rate, lane buzzer, running p95.
+
+Topics (relative): sub ``road``, ``trial`` (latched), ``vehicle_state``; pub
+``lateral_error`` (LateralError, one per vehicle state), ``step_ack`` (accelerated mode:
+ready per trial, then every driver instant), ``/diagnostics``.
+"""
+
+from __future__ import annotations
+
+from rclpy.node import Node
+
+from driver_sim.core.lateral_error import IntrinsicLateralError, lane_departure, lane_margin_m
+from driver_sim.nodes import convert
+from driver_sim.nodes.common import (
+    ACK_QOS,
+    ACK_TOPIC,
+    LATCHED_QOS,
+    Diagnostics,
+    declare,
+    run_node,
+    stream_qos,
+)
+from driver_sim.sim.trial_stats import TrialStats
+from driver_sim_msgs.msg import LateralError, Road, StepAck, TrialEvent, VehicleState
+
+
+class LateralErrorNode(Node):
+    """Wire vehicle states through an IntrinsicLateralError."""
+
+    def __init__(self) -> None:
+        super().__init__('lateral_error_monitor')
+        self._mode = declare(self, 'clock_mode', 'realtime', 'realtime | accelerated')
+        self._ack_every = declare(self, 'ack_every_ticks', 25,
+                                  'accelerated: acknowledge every N ticks', low=1, high=100000)
+        pct = declare(self, 'percentile', 95.0, 'running percentile of |e|', low=1.0, high=100.0)
+        qos = stream_qos(self._mode)
+        self._pub = self.create_publisher(LateralError, 'lateral_error', qos)
+        self._ack = self.create_publisher(StepAck, ACK_TOPIC, ACK_QOS)
+        self.create_subscription(Road, 'road', self._on_road, LATCHED_QOS)
+        self.create_subscription(TrialEvent, 'trial', self._on_trial, LATCHED_QOS)
+        self.create_subscription(VehicleState, 'vehicle_state', self._on_state, qos)
+        self._road = None
+        self._road_trial = -1
+        self._vehicle_width = 2.0
+        self._tracker: IntrinsicLateralError | None = None
+        self._last_t: float | None = None
+        self._warmup_end = 0.0
+        self._stats = TrialStats(pct)
+        self._counts = {'states': 0, 'departures': 0}
+        Diagnostics(self, 'lateral_error_monitor', lambda: (
+            0, f'trial {self._road_trial}', {**self._counts,
+                                             'p95_lateral_error_m': self._stats.p_lateral_error_m,
+                                             'buzzer_time_s': self._stats.buzzer_time_s}))
+
+    def _on_road(self, msg: Road) -> None:
+        self._road, self._road_trial = convert.road_from_msg(msg), msg.trial_index
+        self._vehicle_width = msg.vehicle_width_m
+        self._tracker, self._last_t = None, None
+        self._stats.reset()
+        self._ack.publish(convert.ack(node_name=self.get_name(), trial_index=msg.trial_index,
+                                      tick=0, status='ready', t_s=0.0))
+
+    def _on_trial(self, msg: TrialEvent) -> None:
+        meta = convert.trial_from_msg(msg)
+        if meta['event'] == 'start':
+            self._warmup_end = meta['warmup_s']
+
+    def _on_state(self, msg: VehicleState) -> None:
+        if self._road is None or msg.trial_index != self._road_trial:
+            return
+        t = convert.seconds(msg.header.stamp)
+        if msg.tick == 0 or self._tracker is None:
+            self._tracker = IntrinsicLateralError.from_pose(self._road, msg.x_m, msg.y_m)
+            self._t0, self._last_t = t, t
+        dt = t - self._last_t
+        self._last_t = t
+        sample = self._tracker.update(msg.lateral_velocity_mps, msg.yaw_rad, msg.speed_mps, dt)
+        width = float(self._road.width_at(sample.s_m))
+        margin = float(lane_margin_m(width, self._vehicle_width))
+        out = bool(lane_departure(sample.lateral_error_m, width, self._vehicle_width))
+        warm = t - self._t0 < self._warmup_end
+        if not warm:
+            self._stats.add(sample.lateral_error_m, sample.heading_error_rad, out, dt)
+        self._counts['states'] += 1
+        self._counts['departures'] += out
+        self._pub.publish(convert.lateral_error(
+            sample, stamp_msg=msg.header.stamp, width_m=width, margin_m=margin, departure=out,
+            p95_e_m=self._stats.p_lateral_error_m,
+            p95_heading_rad=self._stats.p_heading_error_rad,
+            buzzer_time_s=self._stats.buzzer_time_s, warmup=warm))
+        if self._mode == 'accelerated' and (msg.tick % self._ack_every == 0 or msg.trial_done):
+            self._ack.publish(convert.ack(node_name=self.get_name(), trial_index=msg.trial_index,
+                                          tick=msg.tick, status='step', t_s=t))
+
+
+def main(args: list[str] | None = None) -> None:
+    """``ros2 run driver_sim lateral_error_monitor``."""
+    run_node(LateralErrorNode, 'lateral_error_monitor', args)

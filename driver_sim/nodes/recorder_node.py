@@ -1,0 +1,141 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Recorder: every graph topic into one rosbag2 per trial (MCAP by default), via rosbags.
+
+Topics (relative): sub every topic of ``io.bag.TOPIC_TYPES`` as raw CDR (latched ones with
+transient local), ``trial``; pub ``step_ack`` (ready when a bag is open, steps in
+accelerated mode, closed when a bag is finished), ``/diagnostics``. Messages are logged at
+their header stamp, so an accelerated run with the same seed gives the same bag. The bag
+is flushed every ``flush_period_s`` (wall time): a SIGKILL loses at most that much;
+SIGINT/SIGTERM close it cleanly.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+
+from rclpy.clock import Clock as WallClock
+from rclpy.node import Node
+from rclpy.serialization import serialize_message
+
+from driver_sim.errors import ConfigError
+from driver_sim.io.bag import STORAGES, TOPIC_TYPES
+from driver_sim.nodes import convert
+from driver_sim.nodes.common import (
+    ACK_QOS,
+    ACK_TOPIC,
+    LATCHED_QOS,
+    Diagnostics,
+    declare,
+    run_node,
+    stream_qos,
+)
+from driver_sim.sim.trial_recorder import TrialRecorder
+from driver_sim_msgs.msg import StepAck, TrialEvent
+
+_LATCHED = ('trial', 'road', 'road_markers')
+
+
+def _msg_class(type_name: str) -> type:
+    pkg, _, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+class RecorderNode(Node):
+    """Wire raw subscriptions into a TrialRecorder."""
+
+    def __init__(self) -> None:
+        super().__init__('recorder')
+        out_dir = declare(self, 'out_dir', 'bags', 'root directory of the bags')
+        storage = declare(self, 'storage', 'mcap', 'mcap | sqlite3')
+        if storage not in STORAGES:
+            raise ConfigError(f'storage must be one of {list(STORAGES)}, got {storage!r}')
+        flush = declare(self, 'flush_period_s', 0.5, 'flush (kill safety) period [s]',
+                        low=0.05, high=60.0)
+        topics = declare(self, 'topics', ','.join(TOPIC_TYPES), 'comma-separated topics')
+        self._mode = declare(self, 'clock_mode', 'realtime', 'realtime | accelerated')
+        self._ack_every = declare(self, 'ack_every_ticks', 25, 'acknowledge every N ticks',
+                                  low=1, high=100000)
+        self._step_s = 1.0 / declare(self, 'rate_hz', 500.0, 'vehicle rate [Hz]',
+                                     low=1.0, high=5000.0)
+        auto = declare(self, 'auto_trial', True, 'open a bag at start (standalone use)')
+        names = [t.strip() for t in topics.split(',') if t.strip()]
+        unknown = [t for t in names if t not in TOPIC_TYPES]
+        if unknown:
+            raise ConfigError(f'unknown topic(s) {unknown}; known: {", ".join(TOPIC_TYPES)}')
+        self._rec = TrialRecorder(out_dir, {t: TOPIC_TYPES[t] for t in names}, storage=storage)
+        self._ack = self.create_publisher(StepAck, ACK_TOPIC, ACK_QOS)
+        qos = stream_qos(self._mode)
+        for t in names:
+            if t == 'trial':
+                continue
+            self.create_subscription(_msg_class(TOPIC_TYPES[t]), t, self._writer(t),
+                                     LATCHED_QOS if t in _LATCHED else
+                                     (10 if t.startswith('/') else qos), raw=True)
+        self.create_subscription(TrialEvent, 'trial', self._on_trial, LATCHED_QOS)
+        self._t0_ns, self._acked = 0, -1
+        self._counts = {'messages': 0, 'bags': 0, 'flushes': 0}
+        self.create_timer(flush, self._flush, clock=WallClock())
+        Diagnostics(self, 'recorder', lambda: (0, str(self._rec.bag.path if self._rec.bag
+                                                       else 'idle'), dict(self._counts)))
+        if auto:
+            self._open({'session': 'standalone', 'trial_index': 0,
+                        'started_wall': time.strftime('%Y%m%dT%H%M%S')})
+
+    def _open(self, trial: dict) -> None:
+        path = self._rec.open(trial)
+        self._counts['bags'] += 1
+        self._t0_ns = int(round(trial.get('start_time_s', 0.0) * 1e9))
+        self._acked = -1
+        self.get_logger().info(f'recording trial {trial.get("trial_index")} to {path}')
+        self._send('ready', trial.get('trial_index', 0), 0)
+
+    def _send(self, status: str, trial: int, tick: int) -> None:
+        self._ack.publish(convert.ack(node_name=self.get_name(), trial_index=int(trial),
+                                      tick=tick, status=status, t_s=0.0))
+
+    def _on_trial(self, msg: TrialEvent) -> None:
+        meta = convert.trial_from_msg(msg)
+        if meta['event'] == 'start':
+            self._open(meta)
+            self._rec.write('trial', serialize_message(msg))
+        elif meta['event'] == 'end' and self._rec.bag is not None:
+            self._rec.write('trial', serialize_message(msg))
+            path = self._rec.close()
+            self.get_logger().info(f'closed {path}')
+            self._send('closed', meta['trial_index'], 0)
+
+    def _writer(self, topic: str):  # noqa: ANN202
+        def write(raw: bytes) -> None:
+            self._rec.write(topic, raw)
+            self._counts['messages'] += 1
+            if self._mode == 'accelerated' and topic in ('vehicle_state', 'lateral_error'):
+                self._maybe_ack()
+        return write
+
+    def _maybe_ack(self) -> None:
+        """Acknowledge the ticks both 500 Hz streams have reached."""
+        last = self._rec.last_ns
+        if 'vehicle_state' not in last or 'lateral_error' not in last:
+            return
+        tick = int(round((min(last['vehicle_state'], last['lateral_error']) - self._t0_ns)
+                         * 1e-9 / self._step_s))
+        if tick >= self._acked + self._ack_every:
+            self._acked = tick - tick % self._ack_every
+            self._send('step', self._rec.trial.get('trial_index', 0), self._acked)
+
+    def _flush(self) -> None:
+        self._rec.flush()
+        self._counts['flushes'] += 1
+
+    def close(self) -> None:
+        """SIGINT/SIGTERM: finish the open bag."""
+        path = self._rec.close()
+        if path is not None:
+            print(f'[recorder] closed {path}', flush=True)
+
+
+
+def main(args: list[str] | None = None) -> None:
+    """``ros2 run driver_sim recorder``."""
+    run_node(RecorderNode, 'recorder', args)

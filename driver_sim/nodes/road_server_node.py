@@ -1,0 +1,77 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Road server: builds a road and publishes it latched, with its edges for visualisation.
+
+Topics (relative): pub ``road`` (driver_sim_msgs/Road), ``road_markers``
+(visualization_msgs/MarkerArray), ``road_path`` (nav_msgs/Path), all reliable + transient
+local; sub ``trial`` (TrialEvent, latched): a trial start whose metadata has a ``road``
+spec replaces the road (experiment runner).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from visualization_msgs.msg import MarkerArray
+
+from driver_sim.io.road_spec import RoadSpec, build_road
+from driver_sim.nodes import convert
+from driver_sim.nodes.common import LATCHED_QOS, Diagnostics, declare, run_node
+from driver_sim_msgs.msg import Road as RoadMsg
+from driver_sim_msgs.msg import TrialEvent
+
+ROAD_TOPIC, MARKER_TOPIC, PATH_TOPIC, TRIAL_TOPIC = 'road', 'road_markers', 'road_path', 'trial'
+
+_DOC = {
+    'kind': 'random | curve_180 | chapter2 | straight | file', 'seed': 'road seed',
+    'length_m': 'length of random/straight roads [m]', 'width_m': 'lane width W [m]',
+    'psd_magnitude': 'kappa of eq. 4.24', 'psd_exponent': 'gamma of eq. 4.24',
+    'cutoff_cycles_per_m': 'chi_cut [cycles/m]', 'radius_m': 'curve_180 radius [m]',
+    'direction': 'curve_180: 1 left, -1 right', 'straight_m': 'straights [m]',
+    'path': 'road file for kind=file',
+}
+
+
+class RoadServerNode(Node):
+    """Publish the road of the parameters, and of every trial start."""
+
+    def __init__(self) -> None:
+        super().__init__('road_server')
+        values = {f.name: declare(self, f.name, f.default, _DOC[f.name])
+                  for f in dataclasses.fields(RoadSpec)}
+        self._vehicle_width = declare(self, 'vehicle_width_m', 2.0, 'W_v [m]', low=0.1, high=5.0)
+        publish_now = declare(self, 'publish_on_start', True,
+                              'publish the parameters\' road at start (standalone use)')
+        self._spec = RoadSpec(**values)
+        self._pub = self.create_publisher(RoadMsg, ROAD_TOPIC, LATCHED_QOS)
+        self._markers = self.create_publisher(MarkerArray, MARKER_TOPIC, LATCHED_QOS)
+        self._path = self.create_publisher(Path, PATH_TOPIC, LATCHED_QOS)
+        self._published = 0
+        self._last = ''
+        Diagnostics(self, 'road_server', lambda: (0, self._last, {'roads': self._published}))
+        self.create_subscription(TrialEvent, TRIAL_TOPIC, self._on_trial, LATCHED_QOS)
+        if publish_now:
+            self._publish(self._spec, trial_index=0, t_s=0.0)
+
+    def _on_trial(self, msg: TrialEvent) -> None:
+        meta = convert.trial_from_msg(msg)
+        if meta['event'] != 'start' or 'road' not in meta:
+            return
+        spec = dataclasses.replace(self._spec, **meta['road'])
+        self._publish(spec, trial_index=meta['trial_index'], t_s=meta['start_time_s'])
+
+    def _publish(self, spec: RoadSpec, *, trial_index: int, t_s: float) -> None:
+        road = build_road(spec)
+        self._pub.publish(convert.road_msg(road, trial_index=trial_index,
+                                           vehicle_width_m=self._vehicle_width, t_s=t_s))
+        self._markers.publish(convert.road_markers(road, t_s=t_s))
+        self._path.publish(convert.road_path(road, t_s=t_s))
+        self._published += 1
+        self._last = f'trial {trial_index}: {road.name}, {road.length_m:.0f} m'
+        self.get_logger().info(f'published road for {self._last}')
+
+
+def main(args: list[str] | None = None) -> None:
+    """``ros2 run driver_sim road_server``."""
+    run_node(RoadServerNode, 'road_server', args)

@@ -1,0 +1,124 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Virtual LQR driver: any of G_I...G_VIII, steering exactly as a human's wheel would.
+
+Topics (relative): sub ``road``, ``trial`` (latched), ``vehicle_state_sampled`` (the states
+at driver instants); pub ``steer_cmd`` (SteerCommand, source VIRTUAL, stamped with the state
+it answers), ``driver_internals`` (preview offsets used, noise sample, LQR output),
+``step_ack`` (ready per trial), ``/diagnostics``. It sees only what a human sees: the road
+and the vehicle's motion; it computes its preview itself (section 3.4.2).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from rclpy.node import Node
+
+from driver_sim.core.lqr_driver import LqrPreviewDriver
+from driver_sim.core.preview import preview_offsets
+from driver_sim.io.params_file import DRIVER_KEYS, virtual_driver_from_mapping
+from driver_sim.nodes import convert
+from driver_sim.nodes.common import (
+    ACK_QOS,
+    ACK_TOPIC,
+    LATCHED_QOS,
+    Diagnostics,
+    declare,
+    declare_vehicle,
+    run_node,
+    stream_qos,
+)
+from driver_sim_msgs.msg import (
+    DriverInternals,
+    Road,
+    SteerCommand,
+    StepAck,
+    TrialEvent,
+    VehicleState,
+)
+
+_DEFAULTS = {'model': 'G_I', 'q_y': 0.14, 'q_theta': 19.4, 'preview_time_s': 4.0,
+             'sample_period_s': 0.05, 'delay_states': 4, 'nms_freq_hz': 1.0,
+             'nms_damping': -1.0, 'lead_freq_hz': 9.0, 'lead_damping': 0.707,
+             'steer_weight': 1.0, 'loop_delay_s': 0.2, 'noise_rms_rad': 0.0,
+             'noise_colour': 'M', 'noise_entry': '', 'max_steer_rad': 3.0 * np.pi, 'seed': 0,
+             'design_speed_mps': 0.0}
+
+
+class VirtualDriverNode(Node):
+    """Wire sampled vehicle states through an LqrPreviewDriver."""
+
+    def __init__(self) -> None:
+        super().__init__('virtual_driver')
+        raw = {k: declare(self, k, _DEFAULTS[k], f'{k} (params/drivers/*.yaml)')
+               for k in DRIVER_KEYS}
+        if raw['nms_damping'] < 0.0:   # -1: the model's default damping
+            del raw['nms_damping']
+        self._params, extra = virtual_driver_from_mapping(raw, source='virtual_driver params')
+        self._seed, self._design_speed = extra['seed'], extra['design_speed_mps']
+        self._vehicle = declare_vehicle(self)
+        self._mode = declare(self, 'clock_mode', 'realtime', 'realtime | accelerated')
+        qos = stream_qos(self._mode)
+        self._pub = self.create_publisher(SteerCommand, 'steer_cmd', qos)
+        self._pub_int = self.create_publisher(DriverInternals, 'driver_internals', qos)
+        self._ack = self.create_publisher(StepAck, ACK_TOPIC, ACK_QOS)
+        self.create_subscription(Road, 'road', self._on_road, LATCHED_QOS)
+        self.create_subscription(TrialEvent, 'trial', self._on_trial, LATCHED_QOS)
+        self.create_subscription(VehicleState, 'vehicle_state_sampled', self._on_state, qos)
+        self._road, self._trial_speed, self._trial = None, 0.0, -1
+        self._driver: LqrPreviewDriver | None = None
+        self._speed = 0.0
+        self._s_hint: float | None = None
+        self._last_steer = 0.0
+        self._counts = {'samples': 0, 'saturated': 0}
+        Diagnostics(self, 'virtual_driver', lambda: (
+            0, f'{self._params.driver.model} at {self._speed:g} m/s', dict(self._counts)))
+
+    def _on_trial(self, msg: TrialEvent) -> None:
+        meta = convert.trial_from_msg(msg)
+        if meta['event'] == 'start':
+            self._trial_speed = meta['speed_mps']
+
+    def _on_road(self, msg: Road) -> None:
+        self._road, self._trial = convert.road_from_msg(msg), msg.trial_index
+        self._driver = None   # built at the first state: the speed is known then
+        self._s_hint = None
+        self._ack.publish(convert.ack(node_name=self.get_name(), trial_index=msg.trial_index,
+                                      tick=0, status='ready', t_s=0.0))
+
+    def _build(self, speed: float) -> LqrPreviewDriver:
+        # one noise stream per trial, reproducible from the seed
+        rng = np.random.default_rng([self._seed, self._trial])
+        self._speed = speed
+        self.get_logger().info(f'{self._params.driver.model} designed for {speed:g} m/s')
+        return LqrPreviewDriver(self._params, speed, self._vehicle, rng=rng)
+
+    def _on_state(self, msg: VehicleState) -> None:
+        if self._road is None or msg.trial_index != self._trial or msg.trial_done:
+            return
+        if self._driver is None:
+            speed = self._design_speed or self._trial_speed or msg.speed_mps
+            self._driver = self._build(speed)
+            self._last_steer = 0.0
+        period = self._params.driver.sample_period_s
+        pv = preview_offsets(self._road, msg.x_m, msg.y_m, msg.yaw_rad, speed_mps=self._speed,
+                             sample_period_s=period,
+                             preview_points=self._params.driver.preview_points,
+                             s_hint_m=self._s_hint)
+        self._s_hint = pv.s_p0_m + msg.speed_mps * period
+        step = self._driver.steer(msg.lateral_velocity_mps, msg.yaw_rate_radps, pv.offsets_m)
+        rate = (step.steer_wheel_angle_rad - self._last_steer) / period
+        self._last_steer = step.steer_wheel_angle_rad
+        self._pub.publish(convert.steer_command(step.steer_wheel_angle_rad, rate,
+                                                source=SteerCommand.SOURCE_VIRTUAL,
+                                                stamp_msg=msg.header.stamp))
+        self._pub_int.publish(convert.driver_internals(
+            step, stamp_msg=msg.header.stamp, model=self._params.driver.model,
+            speed_mps=self._speed, spacing_m=self._speed * period, s_p0_m=pv.s_p0_m,
+            offsets_m=pv.offsets_m))
+        self._counts['samples'] += 1
+        self._counts['saturated'] += step.saturated
+
+
+def main(args: list[str] | None = None) -> None:
+    """``ros2 run driver_sim virtual_driver``."""
+    run_node(VirtualDriverNode, 'virtual_driver', args)

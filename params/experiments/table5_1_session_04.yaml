@@ -1,0 +1,30 @@
+# Odhams (2006) Table 5.1, session 4: subject 4, 2.5 m lane, 15 tracks of
+# 4 km at fixed speeds rising through the session (three tracks per speed), random roads
+# with chi_cut = 0.1 cycles/m, kappa = 5e-5, gamma = -2 (Table 5.1 caption); the first
+# 10 s of each track are warm-up (section 5.1.2). A human drives it in real time; run it
+# accelerated with a virtual driver with --steering virtual --clock accelerated.
+session: table5_1_session_04
+description: Table 5.1 session 4
+subject: '4'
+steering: human
+clock_mode: realtime
+driver: params/drivers/typical.yaml
+vehicle: params/vehicle.yaml
+warmup_s: 10.0
+road: {kind: random, length_m: 4000.0, cutoff_cycles_per_m: 0.1, psd_magnitude: 5.0e-5, psd_exponent: -2.0}
+trials:
+  - {track: 1, speed_mps: 20.0, width_m: 2.5, road: {seed: 4001}}
+  - {track: 2, speed_mps: 20.0, width_m: 2.5, road: {seed: 4002}}
+  - {track: 3, speed_mps: 20.0, width_m: 2.5, road: {seed: 4003}}
+  - {track: 4, speed_mps: 25.0, width_m: 2.5, road: {seed: 4004}}
+  - {track: 5, speed_mps: 25.0, width_m: 2.5, road: {seed: 4005}}
+  - {track: 6, speed_mps: 25.0, width_m: 2.5, road: {seed: 4006}}
+  - {track: 7, speed_mps: 30.0, width_m: 2.5, road: {seed: 4007}}
+  - {track: 8, speed_mps: 30.0, width_m: 2.5, road: {seed: 4008}}
+  - {track: 9, speed_mps: 30.0, width_m: 2.5, road: {seed: 4009}}
+  - {track: 10, speed_mps: 35.0, width_m: 2.5, road: {seed: 4010}}
+  - {track: 11, speed_mps: 35.0, width_m: 2.5, road: {seed: 4011}}
+  - {track: 12, speed_mps: 35.0, width_m: 2.5, road: {seed: 4012}}
+  - {track: 13, speed_mps: 40.0, width_m: 2.5, road: {seed: 4013}}
+  - {track: 14, speed_mps: 40.0, width_m: 2.5, road: {seed: 4014}}
+  - {track: 15, speed_mps: 40.0, width_m: 2.5, road: {seed: 4015}}
