@@ -51,7 +51,7 @@ setup(
     package_data={PACKAGE: ['py.typed']},
     data_files=_data_files(),
     python_requires='>=3.10',
-    install_requires=['numpy', 'scipy', 'pyyaml', 'rosbags', 'statsmodels'],
+    install_requires=['numpy', 'scipy', 'pyyaml', 'rosbags', 'statsmodels', 'mcap'],
     extras_require={'can': ['python-can', 'cantools'], 'plots': ['matplotlib']},
     zip_safe=True,
     cmdclass={'build_py': BuildWithInterfaces},

@@ -23,6 +23,7 @@ COMMANDS = {
     'simulate': ('simulate', 'simulate a virtual driver on a road (offline, no ROS)'),
     'road': ('road', 'generate a road and write it to a road file'),
     'experiment': ('experiment', 'run an experiment session with the ROS 2 node graph'),
+    'bag': ('bag', 'inspect a bag, or salvage one a killed recorder left'),
     'demo': ('demo', 'the main job: run the demo session and summarise it'),
 }
 

@@ -83,6 +83,7 @@ class ExperimentRunner:
         self._say = progress or (lambda _line: None)
         self.run_dir = self.out_dir / session.name
         self.accelerated = session.clock_mode == 'accelerated'
+        self.processes: ProcessGroup | None = None
         self.period_s = float(params_for(session.driver).get('sample_period_s', 0.05)) \
             if session.steering == 'virtual' else 0.05
 
@@ -150,6 +151,7 @@ class ExperimentRunner:
         files = self._write_params()
         log_dir = self.run_dir / 'logs'
         group = ProcessGroup(isolated_env(self.domain_id, log_dir / 'ros'), log_dir)
+        self.processes = group
         context = Context()
         rclpy.init(context=context, domain_id=self.domain_id)
         node = None

@@ -35,6 +35,7 @@ __all__ = [
     'LATCHED_QOS',
     'Diagnostics',
     'declare',
+    'declare_clock_mode',
     'declare_vehicle',
     'make_executor',
     'run_node',
@@ -63,6 +64,16 @@ _LOCKSTEP_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE,
 _REALTIME_QOS = QoSProfile(depth=200, reliability=qos_profile_sensor_data.reliability,
                            durability=qos_profile_sensor_data.durability,
                            history=HistoryPolicy.KEEP_LAST)
+
+
+def declare_clock_mode(node: Node) -> str:
+    """Declare and check ``clock_mode`` (realtime | accelerated)."""
+    mode = declare(node, 'clock_mode', 'realtime',
+                   'realtime (a human drives) | accelerated (lock-step, virtual driver)')
+    if mode not in CLOCK_MODES:
+        raise ConfigError(f'parameter clock_mode of node {node.get_name()!r} must be one of '
+                          f'{", ".join(CLOCK_MODES)}, got {mode!r}')
+    return str(mode)
 
 
 def stream_qos(clock_mode: str) -> QoSProfile:

@@ -18,6 +18,7 @@ from driver_sim.nodes.common import (
     LATCHED_QOS,
     Diagnostics,
     declare,
+    declare_clock_mode,
     run_node,
     stream_qos,
 )
@@ -30,7 +31,7 @@ class LateralErrorNode(Node):
 
     def __init__(self) -> None:
         super().__init__('lateral_error_monitor')
-        self._mode = declare(self, 'clock_mode', 'realtime', 'realtime | accelerated')
+        self._mode = declare_clock_mode(self)
         self._ack_every = declare(self, 'ack_every_ticks', 25,
                                   'accelerated: acknowledge every N ticks', low=1, high=100000)
         pct = declare(self, 'percentile', 95.0, 'running percentile of |e|', low=1.0, high=100.0)

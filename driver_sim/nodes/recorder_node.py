@@ -27,6 +27,7 @@ from driver_sim.nodes.common import (
     LATCHED_QOS,
     Diagnostics,
     declare,
+    declare_clock_mode,
     run_node,
     stream_qos,
 )
@@ -53,7 +54,7 @@ class RecorderNode(Node):
         flush = declare(self, 'flush_period_s', 0.5, 'flush (kill safety) period [s]',
                         low=0.05, high=60.0)
         topics = declare(self, 'topics', ','.join(TOPIC_TYPES), 'comma-separated topics')
-        self._mode = declare(self, 'clock_mode', 'realtime', 'realtime | accelerated')
+        self._mode = declare_clock_mode(self)
         self._ack_every = declare(self, 'ack_every_ticks', 25, 'acknowledge every N ticks',
                                   low=1, high=100000)
         self._step_s = 1.0 / declare(self, 'rate_hz', 500.0, 'vehicle rate [Hz]',

@@ -25,10 +25,10 @@ from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
     ACK_QOS,
     ACK_TOPIC,
-    CLOCK_MODES,
     LATCHED_QOS,
     Diagnostics,
     declare,
+    declare_clock_mode,
     declare_vehicle,
     run_node,
     stream_qos,
@@ -56,9 +56,7 @@ class VehicleDynamicsNode(Node):
         super().__init__('vehicle_dynamics')
         vehicle = declare_vehicle(self)
         rate = declare(self, 'rate_hz', 500.0, 'integration rate [Hz]', low=10.0, high=5000.0)
-        self._mode = declare(self, 'clock_mode', 'realtime', 'realtime | accelerated')
-        if self._mode not in CLOCK_MODES:
-            raise ConfigError(f'clock_mode must be one of {CLOCK_MODES}, got {self._mode!r}')
+        self._mode = declare_clock_mode(self)
         period = declare(self, 'driver_period_s', 0.05, 'driver sample period T [s]',
                          low=0.001, high=0.5)
         self._fixed_speed = declare(self, 'fixed_speed_mps', 20.0,

@@ -23,6 +23,7 @@ from driver_sim.nodes.common import (
     LATCHED_QOS,
     Diagnostics,
     declare,
+    declare_clock_mode,
     declare_vehicle,
     run_node,
     stream_qos,
@@ -56,7 +57,7 @@ class VirtualDriverNode(Node):
         self._params, extra = virtual_driver_from_mapping(raw, source='virtual_driver params')
         self._seed, self._design_speed = extra['seed'], extra['design_speed_mps']
         self._vehicle = declare_vehicle(self)
-        self._mode = declare(self, 'clock_mode', 'realtime', 'realtime | accelerated')
+        self._mode = declare_clock_mode(self)
         qos = stream_qos(self._mode)
         self._pub = self.create_publisher(SteerCommand, 'steer_cmd', qos)
         self._pub_int = self.create_publisher(DriverInternals, 'driver_internals', qos)

@@ -1,0 +1,48 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Inspect bags and salvage what a killed recorder left."""
+
+from __future__ import annotations
+
+import argparse
+
+from driver_sim.cli.common import emit
+from driver_sim.io.bag import read_bag_metadata
+from driver_sim.io.bag_salvage import salvage_bag
+
+__all__ = ['add_arguments', 'run']
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of ``driver-sim bag``."""
+    sub = p.add_subparsers(dest='action', metavar='ACTION', required=True)
+    s = sub.add_parser('salvage', help='rebuild a readable bag from a killed recording')
+    s.add_argument('bag', help='bag directory')
+    s.add_argument('--out', default=None, help='new bag (default: <bag>_salvaged)')
+    s.add_argument('--json', action='store_true', help='one JSON line')
+    i = sub.add_parser('info', help='topics, counts and trial metadata of a bag')
+    i.add_argument('bag', help='bag directory')
+    i.add_argument('--json', action='store_true', help='one JSON line')
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the bag action."""
+    if args.action == 'salvage':
+        r = salvage_bag(args.bag, args.out)
+        data = {'source': str(r.source), 'output': str(r.output), 'messages': r.messages,
+                'per_topic': r.per_topic, 'truncated': r.truncated,
+                'last_time_s': r.last_time_ns * 1e-9}
+        text = (f'recovered {r.messages} messages into {r.output}'
+                + (' (the source ended in a partial record)' if r.truncated else '')
+                + ''.join(f'\n  {t}: {n}' for t, n in sorted(r.per_topic.items())))
+        emit(data, as_json=args.json, text=text)
+        return 0
+    m = read_bag_metadata(args.bag)
+    data = {'path': str(m.path), 'storage': m.storage, 'messages': m.message_count,
+            'topics': m.topics, 'trial': m.trial}
+    text = (f'{m.path}: {m.message_count} messages ({m.storage})\n'
+            + '\n'.join(f'  {t} [{ty}]' for t, ty in sorted(m.topics.items()))
+            + (f"\n  trial: session {m.trial.get('session')}, index "
+               f"{m.trial.get('trial_index')}, speed {m.trial.get('speed_mps')} m/s"
+               if m.trial else ''))
+    emit(data, as_json=args.json, text=text)
+    return 0

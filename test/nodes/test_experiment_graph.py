@@ -1,0 +1,142 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The whole graph as processes: runner, lock-step, bags, agreement with the offline core."""
+
+from __future__ import annotations
+
+import dataclasses
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from ros_helpers import PARAMS, new_domain_id
+
+from driver_sim.core.closed_loop import simulate_closed_loop
+from driver_sim.errors import DriverSimError
+from driver_sim.experiment.runner import ExperimentRunner
+from driver_sim.experiment.session import load_session
+from driver_sim.io.params_file import params_for, virtual_driver_from_mapping
+from driver_sim.io.road_spec import build_road
+from driver_sim.io.trial_data import load_trial
+
+pytestmark = pytest.mark.ros
+
+LENGTH_M, SPEED, SEED = 400.0, 20.0, 11
+
+
+def _session(tmp: Path, *, driver: str = 'typical.yaml', trials: int = 1) -> Path:
+    rows = '\n'.join(f'  - {{track: {i + 1}, speed_mps: {SPEED}, width_m: 3.5, '
+                     f'road: {{seed: {SEED + i}}}}}' for i in range(trials))
+    path = tmp / 'session.yaml'
+    path.write_text(textwrap.dedent(f"""\
+        session: test_graph
+        steering: virtual
+        clock_mode: accelerated
+        driver: {PARAMS / 'drivers' / driver}
+        vehicle: {PARAMS / 'vehicle.yaml'}
+        warmup_s: 2.0
+        road: {{kind: random, length_m: {LENGTH_M}, cutoff_cycles_per_m: 0.1}}
+        trials:
+        """) + rows + '\n')
+    return path
+
+
+def _run(tmp: Path, out: str, **kw: object) -> list:
+    session = load_session(_session(tmp, **kw))
+    return ExperimentRunner(session, tmp / out, domain_id=new_domain_id()).run()
+
+
+@pytest.fixture(scope='module')
+def graph_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list]:
+    tmp = tmp_path_factory.mktemp('graph')
+    return tmp, _run(tmp, 'run1', trials=2)
+
+
+def test_every_tick_is_recorded_in_lock_step(graph_run):
+    """Accelerated mode drops nothing: one state and one lateral error per 2 ms tick."""
+    _, outcomes = graph_run
+    assert len(outcomes) == 2
+    for o in outcomes:
+        data = load_trial(o.bag_path)
+        n_ticks = int(round(o.trial.duration_s / 0.002))
+        vs, le = data.stream('vehicle_state'), data.stream('lateral_error')
+        assert vs['tick'].tolist() == list(range(n_ticks + 1))
+        assert le['time_s'].size == n_ticks + 1
+        assert data.stream('steer_cmd')['time_s'].size == n_ticks // 25
+        assert np.all(np.diff(vs['time_s']) > 0)
+        assert data.metadata['road_seed'] == SEED + o.trial.index
+        assert data.metadata['driver']['truth']['q_theta'] == 19.4   # Table 5.4
+        assert 'git_revision' in data.metadata and 'node_parameters' in data.metadata
+
+
+def test_bags_decode_with_an_independent_reader_and_no_type_registration(graph_run):
+    """mcap + mcap-ros2-support read every message from the embedded schemas alone."""
+    _, outcomes = graph_run
+    bag = outcomes[0].bag_path
+    counts: dict[str, int] = {}
+    with next(bag.glob('*.mcap')).open('rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _schema, channel, _message, msg in reader.iter_decoded_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == 'vehicle_state':
+                assert np.isfinite(msg.x_m)
+    own = load_trial(bag).message_counts
+    assert counts == {t: n for t, n in own.items() if n}
+    assert counts['vehicle_state'] == counts['lateral_error'] > 5000
+
+
+def test_same_seed_gives_identical_recorded_data(graph_run, tmp_path):
+    """Lock-step accelerated runs are reproducible to the bit (design.md)."""
+    _, first = graph_run
+    second = _run(tmp_path, 'run2', trials=1)
+    a, b = load_trial(first[0].bag_path), load_trial(second[0].bag_path)
+    for topic in ('vehicle_state', 'steer_cmd', 'lateral_error', 'driver_internals'):
+        for name, col in a.stream(topic).items():
+            np.testing.assert_array_equal(col, b.stream(topic)[name], err_msg=f'{topic}.{name}')
+
+
+def test_graph_matches_the_offline_simulation_of_the_same_seed(graph_run):
+    """Through the graph and offline in the core, the same driver, road and noise agree.
+
+    The node holds its steer for 25 ticks of 2 ms exactly as ``simulate_closed_loop`` with
+    ``substeps=25``, draws its noise sample by sample from ``default_rng([seed, trial])``
+    (``noise_scale='expected'``), and all values cross ROS as float64, so the agreement is
+    to rounding. The last T_p of the trial is left out: the graph's road ends at 400 m and
+    is continued straight, the offline road continues randomly.
+    """
+    _, outcomes = graph_run
+    o = outcomes[0]
+    data = load_trial(o.bag_path)
+    vdp, extra = virtual_driver_from_mapping(params_for(PARAMS / 'drivers' / 'typical.yaml'),
+                                             source='typical')
+    long_road = build_road(dataclasses.replace(o.trial.road, length_m=LENGTH_M + 200.0))
+    sim = simulate_closed_loop(long_road, vdp, speed_mps=SPEED, duration_s=o.trial.duration_s,
+                               rng=np.random.default_rng([extra['seed'], 0]), substeps=25,
+                               noise_scale='expected', nms_coupling='held')
+    n = int((o.trial.duration_s - vdp.driver.preview_time_s) / 0.05)
+    steer = data.stream('steer_cmd')['steer_wheel_angle_rad'][:n]
+    np.testing.assert_allclose(steer, sim.steer_wheel_angle_rad[:n], rtol=0, atol=1e-9)
+    vs = data.stream('vehicle_state')
+    sampled = {k: v[::25][:n] for k, v in vs.items()}
+    np.testing.assert_allclose(sampled['x_m'], sim.x_m[:n], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(sampled['yaw_rate_radps'], sim.yaw_rate_radps[:n], atol=1e-9)
+    noise = data.stream('driver_internals')['noise_rad'][:n]
+    np.testing.assert_allclose(noise, sim.noise_rad[:n], rtol=0, atol=1e-12)
+    # online Appendix D at 500 Hz vs the exact projection at the samples
+    e = data.stream('lateral_error')['lateral_error_m'][::25][:n]
+    np.testing.assert_allclose(e, sim.lateral_error_m[:n], atol=2e-3)
+
+
+def test_a_node_that_fails_at_start_fails_the_run_with_its_error(tmp_path):
+    bad = tmp_path / 'bad_driver.yaml'
+    bad.write_text('virtual_driver:\n  ros__parameters:\n    model: G_IX\n'
+                   '    q_y: 0.1\n    q_theta: 5.0\n')
+    session = load_session(_session(tmp_path, driver=str(bad)))
+    runner = ExperimentRunner(session, tmp_path / 'out', domain_id=new_domain_id())
+    with pytest.raises(DriverSimError, match=r"virtual_driver exited with code 2(.|\n)*"
+                                             r"unknown driver model 'G_IX'"):
+        runner.run()
+    assert runner.processes is not None and runner.processes.nodes
+    assert all(n.popen.poll() is not None for n in runner.processes.nodes), 'orphans left'
