@@ -21,7 +21,7 @@ from typing import Any, TypeVar
 import numpy as np
 import yaml
 
-from driver_sim.core.driver_model import DriverParams, get_driver_model
+from driver_sim.core.driver_model import DriverParams
 from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.noise import NoiseParams
 from driver_sim.core.vehicle_model import VehicleParams
@@ -189,20 +189,36 @@ def vehicle_from_mapping(mapping: Mapping[str, Any], *, source: str,
 
 def driver_mapping(params: VirtualDriverParams, *, seed: int = 0,
                    design_speed_mps: float = 0.0) -> dict[str, Any]:
-    """The flat parameter mapping of a virtual driver (inverse of the loader)."""
+    """The flat parameter mapping of a virtual driver (inverse of the loader).
+
+    Parameters
+    ----------
+    params : VirtualDriverParams
+        The driver.
+    seed : int, optional
+        Noise seed to record.
+    design_speed_mps : float, optional
+        Speed the controller is designed for (0: the trial's).
+
+    Returns
+    -------
+    dict
+        Keys of `DRIVER_KEYS`.
+    """
     d = params.driver
-    return {
+    out: dict[str, Any] = {
         'model': d.model, 'q_y': float(d.q_y), 'q_theta': float(d.q_theta),
         'preview_time_s': float(d.preview_time_s), 'sample_period_s': float(d.sample_period_s),
         'delay_states': int(d.delay_states), 'nms_freq_hz': float(d.nms_freq_hz),
-        'nms_damping': float(d.nms.damping) if d.has_nms else float(
-            get_driver_model(d.model).default_nms_damping),
         'lead_freq_hz': float(d.lead_freq_hz), 'lead_damping': float(d.lead_damping),
         'steer_weight': float(d.steer_weight), 'loop_delay_s': float(params.loop_delay_s),
         'noise_rms_rad': float(params.noise.rms_rad), 'noise_colour': params.noise.colour,
         'noise_entry': params.noise_entry or '', 'max_steer_rad': float(params.max_steer_rad),
         'seed': int(seed), 'design_speed_mps': float(design_speed_mps),
     }
+    if d.nms_damping is not None:    # absent: the model's default damping
+        out['nms_damping'] = float(d.nms_damping)
+    return out
 
 
 def virtual_driver_from_mapping(mapping: Mapping[str, Any], *, source: str,

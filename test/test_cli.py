@@ -1,0 +1,78 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The driver-sim command line: JSON output, degrees only here, one-line errors, exit 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from driver_sim.cli import COMMANDS, main
+
+
+def _json(capsys, argv):
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+
+
+def test_gains_json_has_the_documented_keys(capsys):
+    d = _json(capsys, ['gains', '--model', 'G_I', '--speed-mps', '20', '--q-y', '0.05',
+                       '--q-theta', '5', '--json'])
+    assert set(d['state_gains']) == {'k_v', 'k_omega'}
+    assert 0 < d['state_gains']['k_omega'] < 0.8 and 0 < d['state_gains']['k_v'] < 0.06
+    assert len(d['preview_gains']) == len(d['preview_times_s']) == 81
+    assert d['preview_times_s'][-1] == pytest.approx(4.0)
+    assert d['solver'] == 'structured' and d['closed_loop']['stable'] is True
+    assert {'k_y', 'k_theta', 'relative'} <= set(d['driver_frame_residual'])
+
+
+def test_gains_of_g_iv_and_g_vii_name_their_extra_states(capsys):
+    d4 = _json(capsys, ['gains', '--model', 'G_IV', '--json'])
+    assert list(d4['state_gains']) == ['k_delta_1', 'k_delta_2', 'k_delta_3', 'k_delta_4',
+                                       'k_v', 'k_omega']
+    d7 = _json(capsys, ['gains', '--model', 'G_VII', '--nms-damping', '0.45', '--json'])
+    assert list(d7['state_gains']) == ['k_delta', 'k_delta_dot', 'k_v', 'k_omega']
+
+
+def test_gains_reports_g_v_unstable_at_50_with_delay(capsys):
+    d = _json(capsys, ['gains', '--model', 'G_V', '--speed-mps', '50', '--loop-delay-s',
+                       '0.2', '--json'])
+    assert d['closed_loop']['stable'] is False      # section 3.4.6
+
+
+def test_simulate_summary_uses_unit_named_keys(capsys):
+    d = _json(capsys, ['simulate', '--road', 'random', '--seed', '2', '--speed-mps', '20',
+                       '--duration-s', '30', '--delay-s', '0.2', '--noise-deg', '10',
+                       '--noise-colour', 'M', '--json'])
+    for key in ('rms_steer_deg', 'p95_lateral_error_m', 'p95_heading_error_deg',
+                'buzzer_time_s', 'rms_noise_deg'):
+        assert isinstance(d[key], float)
+    assert d['rms_noise_deg'] == pytest.approx(10.0)
+
+
+def test_negative_speed_is_one_line_and_exit_2(capsys):
+    assert main(['simulate', '--speed-mps', '-3']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ['driver-sim simulate: error: --speed-mps must be > 0, got -3.0; the '
+                   'virtual driver drives forwards at a fixed speed']
+
+
+def test_unknown_road_file_is_reported(capsys, tmp_path):
+    assert main(['simulate', '--road', 'file', '--road-file', str(tmp_path / 'x.csv')]) == 2
+    assert 'does not exist' in capsys.readouterr().err
+
+
+def test_road_command_writes_a_readable_file(capsys, tmp_path):
+    out = tmp_path / 'c.road.csv'
+    d = _json(capsys, ['road', '--road', 'curve_180', '--radius-m', '66', '--width-m', '2.4',
+                       '--out', str(out), '--json'])
+    assert d['name'] == 'curve_180' and out.exists()
+
+
+@pytest.mark.parametrize('command', list(COMMANDS))
+def test_every_command_has_help(command):
+    r = subprocess.run([sys.executable, '-m', 'driver_sim.cli', command, '--help'],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and 'usage: driver-sim' in r.stdout
