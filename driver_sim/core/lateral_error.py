@@ -16,6 +16,7 @@ Each step is integrated with Heun's method using the inputs at both ends of the 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -146,9 +147,9 @@ class IntrinsicLateralError:
         return cls(road, float(p.s_m), float(p.lateral_error_m))
 
     def _rates(self, s: float, e: float, psi: float, speed: float) -> tuple[float, float]:
-        rel = psi - float(self.road.heading_at(s))
-        denom = 1.0 - float(self.road.curvature_at(s)) * e
-        return speed * np.cos(rel) / denom, speed * np.sin(rel)
+        heading, kappa, _ = self.road.local(s)
+        rel = psi - heading
+        return speed * math.cos(rel) / (1.0 - kappa * e), speed * math.sin(rel)
 
     def update(self, lateral_velocity_mps: float, yaw_rad: float, speed_mps: float,
                dt_s: float) -> LateralErrorSample:
@@ -170,8 +171,8 @@ class IntrinsicLateralError:
         LateralErrorSample
             The error at the end of the step.
         """
-        psi_new = yaw_rad + np.arctan2(lateral_velocity_mps, speed_mps)
-        v_new = float(np.hypot(speed_mps, lateral_velocity_mps))
+        psi_new = yaw_rad + math.atan2(lateral_velocity_mps, speed_mps)
+        v_new = math.hypot(speed_mps, lateral_velocity_mps)
         psi_old, v_old = self._last if self._last is not None else (psi_new, v_new)
         if dt_s > 0.0:
             s0, e0 = self.s_m, self.lateral_error_m
@@ -181,5 +182,6 @@ class IntrinsicLateralError:
             self.s_m = s0 + 0.5 * dt_s * (ds0 + ds1)
             self.lateral_error_m = e0 + 0.5 * dt_s * (de0 + de1)
         self._last = (float(psi_new), v_new)
-        heading_error = float(wrap_angle_rad(yaw_rad - float(self.road.heading_at(self.s_m))))
+        d = yaw_rad - self.road.local(self.s_m)[0]
+        heading_error = (d + math.pi) % (2.0 * math.pi) - math.pi   # wrap to [-pi, pi)
         return LateralErrorSample(self.s_m, self.lateral_error_m, heading_error)

@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,6 +58,27 @@ def _to_vehicle(road_x: FloatArray, road_y: FloatArray, x: float, y: float,
     return dx * c + dy * s, -dx * s + dy * c
 
 
+def _newton_crossing(road: Road, x: float, y: float, yaw: float, hint: float,
+                     window_m: float) -> float | None:
+    """Newton's method from the hint on x_t(S) = 0; None if it does not settle nearby.
+
+    With the previous S_p0 + U T as hint (a driver's next sample) this is the root the
+    node scan would bracket, found without building the scan grid.
+    """
+    c, sn = math.cos(yaw), math.sin(yaw)
+    s = hint
+    for _ in range(8):
+        px, py, psi = road.point(s)
+        f = (px - x) * c + (py - y) * sn
+        if abs(f) < 1e-10:
+            return s if abs(s - hint) < window_m else None
+        slope = math.cos(psi - yaw)
+        if slope < 0.2:         # the road runs across the vehicle here: use the scan
+            return None
+        s -= f / slope
+    return None
+
+
 def lateral_axis_crossing(road: Road, x_m: float, y_m: float, yaw_rad: float, *,
                           s_hint_m: float | None = None, window_m: float = 60.0) -> float:
     """Distance S_p0 where the road crosses the vehicle's lateral axis (eq. 3.29).
@@ -81,6 +103,10 @@ def lateral_axis_crossing(road: Road, x_m: float, y_m: float, yaw_rad: float, *,
     """
     if s_hint_m is None:
         s_hint_m = float(project_point(road, x_m, y_m).s_m)
+    else:
+        s = _newton_crossing(road, x_m, y_m, yaw_rad, float(s_hint_m), window_m)
+        if s is not None:
+            return s
     lo, hi = s_hint_m - window_m, s_hint_m + window_m
     nodes = road.s_m[(road.s_m > lo) & (road.s_m < hi)]
     grid = np.unique(np.concatenate(([lo], nodes, [hi])))

@@ -16,6 +16,8 @@ straight, so previews past the end stay finite.
 
 from __future__ import annotations
 
+import bisect
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -70,6 +72,8 @@ class Road:
     x_m: FloatArray = field(init=False, repr=False)
     y_m: FloatArray = field(init=False, repr=False)
     curvature_1pm: FloatArray = field(init=False, repr=False)
+    _lists: tuple[list[float], ...] = field(init=False, repr=False, compare=False)
+    _xy_lists: tuple[list[float], ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         s = np.asarray(self.s_m, dtype=float).ravel()
@@ -105,6 +109,9 @@ class Road:
             object.__setattr__(self, name, value)
         object.__setattr__(self, 'x0_m', float(self.x0_m))
         object.__setattr__(self, 'y0_m', float(self.y0_m))
+        object.__setattr__(self, '_lists', (s.tolist(), psi.tolist(), (dpsi / ds).tolist(),
+                                            w.tolist()))
+        object.__setattr__(self, '_xy_lists', (x.tolist(), y.tolist()))
 
     @property
     def length_m(self) -> float:
@@ -118,6 +125,56 @@ class Road:
         """Segment curvature, 0 beyond the ends (straight continuation)."""
         k = self.curvature_1pm[seg]
         return np.where((s < self.s_m[0]) | (s > self.s_m[-1]), 0.0, k)
+
+    def local(self, s_m: float) -> tuple[float, float, float]:
+        """Heading, curvature and width at one distance, without numpy (500 Hz loops).
+
+        Parameters
+        ----------
+        s_m : float
+            Distance along the spine [m].
+
+        Returns
+        -------
+        heading_rad, curvature_1pm, width_m : float
+            As `heading_at`, `curvature_at` and `width_at` (same conventions beyond the ends).
+        """
+        s_list, psi, kappa, width = self._lists
+        s = float(s_m)
+        i = min(max(bisect.bisect_right(s_list, s) - 1, 0), len(s_list) - 2)
+        if s > s_list[-1]:
+            return psi[-1], 0.0, width[i]
+        if s < s_list[0]:
+            return psi[0], 0.0, width[i]
+        return psi[i] + kappa[i] * (s - s_list[i]), kappa[i], width[i]
+
+    def point(self, s_m: float) -> tuple[float, float, float]:
+        """Exact position and heading at one distance, without numpy (see `position_at`).
+
+        Parameters
+        ----------
+        s_m : float
+            Distance along the spine [m].
+
+        Returns
+        -------
+        x_m, y_m, heading_rad : float
+            Ground position and spine heading.
+        """
+        s_list, psi, kappa, _ = self._lists
+        s = float(s_m)
+        n = len(s_list)
+        if s > s_list[-1]:
+            i, k, ds = n - 1, 0.0, s - s_list[-1]
+        else:
+            i = min(max(bisect.bisect_right(s_list, s) - 1, 0), n - 2)
+            k = kappa[i] if s >= s_list[0] else 0.0
+            ds = s - s_list[i]
+        half = 0.5 * k * ds
+        chord = ds * (math.sin(half) / half if half != 0.0 else 1.0)
+        mid = psi[i] + half
+        x, y = self._xy_lists
+        return x[i] + chord * math.cos(mid), y[i] + chord * math.sin(mid), psi[i] + 2.0 * half
 
     def heading_at(self, s_m: npt.ArrayLike) -> FloatArray:
         """Spine heading psi_t at distance `s_m` [rad] (constant beyond the ends)."""

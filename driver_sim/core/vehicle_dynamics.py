@@ -21,6 +21,8 @@ CAN wheel or a 20 Hz virtual driver gives):
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
@@ -91,10 +93,14 @@ class VehicleIntegrator:
         self._filter = steer_filter
         self.filter_states = 0 if steer_filter is None else steer_filter[0].shape[0]
         self.state_size = 6 + self.filter_states
+        self._fast: tuple[tuple[float, ...], ...] | None = None
         if speed_mps is not None:
             A, B = self._linear(float(speed_mps))
             self._full = discretize_zoh(A, B, self.step_s)
             self._half = discretize_zoh(A, B, 0.5 * self.step_s)
+            if steer_filter is None:   # plain floats: ~10x faster than 3x3 numpy products
+                self._fast = tuple(tuple(float(v) for v in np.hstack(m).ravel())
+                                   for m in (self._full, self._half))
 
     def _linear(self, speed: float) -> tuple[FloatArray, FloatArray]:
         """Linear part for ``[v, omega, theta, filter...]``; inputs [held, offset]."""
@@ -148,6 +154,8 @@ class VehicleIntegrator:
         return self._step_rk4(state, float(held_input), float(throttle), float(steer_offset))
 
     def _step_zoh(self, state: FloatArray, u: float, offset: float) -> FloatArray:
+        if self._fast is not None:
+            return self._step_zoh_fast(state, u, offset)
         lin = np.concatenate((state[3:5], state[2:3], state[6:]))
         (Ad, Bd), (Ah, Bh) = self._full, self._half
         inp = np.array([u, offset])
@@ -169,6 +177,32 @@ class VehicleIntegrator:
         out[3:5] = end[:2]
         out[5] = U
         out[6:] = end[3:]
+        return out
+
+    def _step_zoh_fast(self, state: FloatArray, u: float, offset: float) -> FloatArray:
+        """`_step_zoh` for ``[v, omega, theta]`` only, in scalar arithmetic."""
+        assert self._fast is not None
+        full, half = self._fast
+        x0, y0, th0, v0, r0 = (float(state[i]) for i in range(5))
+        U, h = float(self.speed_mps), self.step_s   # type: ignore[arg-type]
+
+        def advance(m: tuple[float, ...]) -> tuple[float, float, float]:
+            # rows of [Ad | Bd] for the states [v, omega, theta] and inputs [u, offset]
+            return (m[0] * v0 + m[1] * r0 + m[2] * th0 + m[3] * u + m[4] * offset,
+                    m[5] * v0 + m[6] * r0 + m[7] * th0 + m[8] * u + m[9] * offset,
+                    m[10] * v0 + m[11] * r0 + m[12] * th0 + m[13] * u + m[14] * offset)
+
+        vm, _, thm = advance(half)
+        v1, r1, th1 = advance(full)
+        c0, s0 = math.cos(th0), math.sin(th0)
+        cm, sm = math.cos(thm), math.sin(thm)
+        c1, s1 = math.cos(th1), math.sin(th1)
+        out = np.empty_like(state)   # Simpson on eq. 3.27
+        out[0] = x0 + h / 6.0 * ((U * c0 - v0 * s0) + 4.0 * (U * cm - vm * sm)
+                                 + (U * c1 - v1 * s1))
+        out[1] = y0 + h / 6.0 * ((U * s0 + v0 * c0) + 4.0 * (U * sm + vm * cm)
+                                 + (U * s1 + v1 * c1))
+        out[2], out[3], out[4], out[5] = th1, v1, r1, U
         return out
 
     def derivative(self, state: FloatArray, held_input: float, throttle: float,

@@ -92,6 +92,18 @@ class ProcessGroup:
             if code is not None and not n.expect_exit:
                 raise NodeCrashedError(f'node {n.name} exited with code {code}:\n{n.tail()}')
 
+    def cpu_seconds(self) -> dict[str, float]:
+        """CPU time (user + system) each running node has used so far (Linux /proc)."""
+        tick = os.sysconf('SC_CLK_TCK')
+        out = {}
+        for n in self.nodes:
+            try:
+                fields = Path(f'/proc/{n.popen.pid}/stat').read_text().rsplit(')', 1)[1].split()
+            except OSError:
+                continue
+            out[n.name] = (int(fields[11]) + int(fields[12])) / tick
+        return out
+
     def stop(self, *, timeout_s: float = 8.0) -> dict[str, int | None]:
         """SIGINT every node, then SIGTERM, then SIGKILL; returns the exit codes."""
         for n in self.nodes:

@@ -84,6 +84,7 @@ class ExperimentRunner:
         self.run_dir = self.out_dir / session.name
         self.accelerated = session.clock_mode == 'accelerated'
         self.processes: ProcessGroup | None = None
+        self.cpu_seconds: dict[str, float] = {}
         self.period_s = float(params_for(session.driver).get('sample_period_s', 0.05)) \
             if session.steering == 'virtual' else 0.05
 
@@ -102,7 +103,9 @@ class ExperimentRunner:
                 'driver_period_s': self.period_s, 'steer_source': s.steering,
                 'auto_start': False, 'lockstep_ready_nodes': ','.join(ready),
                 'lockstep_step_nodes': 'lateral_error_monitor,recorder' if acc else '',
-                'publish_torque': s.steering == 'human'},
+                'publish_torque': s.steering == 'human',
+                'state_every_ticks': self.state_every_ticks(), 'pose_rate_hz': 10.0 if acc
+                else 50.0},
             'lateral_error_monitor': {'clock_mode': mode, 'ack_every_ticks': steps},
             'recorder': {'out_dir': str(self.out_dir), 'storage': self.storage,
                          'clock_mode': mode, 'rate_hz': float(s.rate_hz),
@@ -113,6 +116,16 @@ class ExperimentRunner:
         for params in nodes.values():
             params['use_sim_time'] = acc
         return nodes
+
+    def state_every_ticks(self) -> int:
+        """Vehicle-state decimation: every tick in real time; ``state_rate_hz`` accelerated."""
+        if not self.accelerated:
+            return 1
+        steps = int(round(self.period_s * self.session.rate_hz))
+        every = max(1, int(round(self.session.rate_hz / self.session.state_rate_hz)))
+        while steps % every:
+            every -= 1
+        return every
 
     def _write_params(self) -> dict[str, Path]:
         pdir = self.run_dir / 'params'
@@ -169,6 +182,7 @@ class ExperimentRunner:
         except DriverSimError as err:
             raise ExperimentError(f'{self.session.name}: {err}') from err
         finally:
+            self.cpu_seconds = group.cpu_seconds()
             codes = group.stop()
             if node is not None:
                 node.destroy_node()

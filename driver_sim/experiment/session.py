@@ -35,7 +35,8 @@ __all__ = ['STEERING_SOURCES', 'Session', 'Trial', 'load_session']
 
 STEERING_SOURCES = ('human', 'virtual')
 _SESSION_KEYS = ('session', 'description', 'subject', 'steering', 'clock_mode', 'driver',
-                 'vehicle', 'warmup_s', 'road', 'trials', 'initial_speed_mps', 'rate_hz')
+                 'vehicle', 'warmup_s', 'road', 'trials', 'initial_speed_mps', 'rate_hz',
+                 'state_rate_hz')
 _TRIAL_KEYS = ('track', 'speed_mps', 'width_m', 'road', 'warmup_s', 'initial_speed_mps')
 
 
@@ -105,6 +106,10 @@ class Session:
         Free text.
     rate_hz : float
         Vehicle integration rate (500 Hz, section 2.1.2).
+    state_rate_hz : float
+        Accelerated mode only: rate at which vehicle states (and so lateral errors) are
+        published and recorded (100 Hz); the integration stays at `rate_hz` and every driver
+        instant is published. Real time always publishes every step.
     source : str
         The session file.
     extra : dict
@@ -120,6 +125,7 @@ class Session:
     vehicle: str = 'params/vehicle.yaml'
     description: str = ''
     rate_hz: float = 500.0
+    state_rate_hz: float = 100.0
     source: str = ''
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -138,6 +144,9 @@ class Session:
                               'on the pedals; run them in realtime')
         if not self.trials:
             raise ConfigError(f'{self.source}: a session needs at least one trial')
+        if not 0.0 < self.state_rate_hz <= self.rate_hz:
+            raise ConfigError(f'{self.source}: state_rate_hz must be in (0, rate_hz='
+                              f'{self.rate_hz}], got {self.state_rate_hz}')
 
     def replace(self, **changes: Any) -> Session:
         """A copy with `changes` (e.g. ``steering='virtual'``), validated again."""
@@ -220,4 +229,5 @@ def load_session(path: str | Path) -> Session:
         driver=_resolve(str(doc.get('driver', 'params/drivers/typical.yaml')), p.parent),
         vehicle=_resolve(str(doc.get('vehicle', 'params/vehicle.yaml')), p.parent),
         description=str(doc.get('description', '')), rate_hz=float(doc.get('rate_hz', 500.0)),
+        state_rate_hz=float(doc.get('state_rate_hz', 100.0)),
         source=str(p))

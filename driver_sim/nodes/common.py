@@ -3,7 +3,9 @@
 
 from __future__ import annotations
 
+import cProfile
 import dataclasses
+import os
 import signal
 import sys
 import threading
@@ -189,10 +191,14 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
         signal.signal(sig, lambda *_: stop.set())
     node = None
     code = 0
+    profile_dir = os.environ.get('DRIVER_SIM_PROFILE_DIR')   # developers: cProfile a node
+    profiler = cProfile.Profile() if profile_dir else None
     try:
         node = factory()
         executor = make_executor()
         executor.add_node(node)
+        if profiler is not None:
+            profiler.enable()
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -204,6 +210,9 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
         traceback.print_exc()
         code = 1
     finally:
+        if profiler is not None and profile_dir:
+            profiler.disable()
+            profiler.dump_stats(os.path.join(profile_dir, f'{name}.prof'))
         if node is not None:
             closer = getattr(node, 'close', None)
             if closer is not None:

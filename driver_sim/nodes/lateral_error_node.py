@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from rclpy.node import Node
 
-from driver_sim.core.lateral_error import IntrinsicLateralError, lane_departure, lane_margin_m
+from driver_sim.core.lateral_error import IntrinsicLateralError
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
     ACK_QOS,
@@ -77,9 +77,9 @@ class LateralErrorNode(Node):
         dt = t - self._last_t
         self._last_t = t
         sample = self._tracker.update(msg.lateral_velocity_mps, msg.yaw_rad, msg.speed_mps, dt)
-        width = float(self._road.width_at(sample.s_m))
-        margin = float(lane_margin_m(width, self._vehicle_width))
-        out = bool(lane_departure(sample.lateral_error_m, width, self._vehicle_width))
+        width = self._road.local(sample.s_m)[2]
+        margin = (width - self._vehicle_width) / 2.0     # lane_margin_m, section 2.1.6
+        out = abs(sample.lateral_error_m) > margin       # lane_departure
         warm = t - self._t0 < self._warmup_end
         if not warm:
             self._stats.add(sample.lateral_error_m, sample.heading_error_rad, out, dt)

@@ -75,11 +75,17 @@ class VehicleDynamicsNode(Node):
         self._pose_every = max(1, round(rate / declare(self, 'pose_rate_hz', 50.0,
                                                        'pose rate [Hz]', low=1.0, high=500.0)))
         self._torque = declare(self, 'publish_torque', True, 'publish torque_demand')
+        self._state_every = declare(
+            self, 'state_every_ticks', 1, 'publish vehicle_state every N integration steps '
+            '(1 = every step; driver instants are always published)', low=1, high=1000)
         self._auto = declare(self, 'auto_start', True, 'start when a road arrives (standalone)')
         names = (declare(self, 'lockstep_ready_nodes', '', 'comma-separated'),
                  declare(self, 'lockstep_step_nodes', '', 'comma-separated'))
         self._gate = LockStepGate(*(tuple(n.strip() for n in s.split(',')) for s in names))
         self._loop = VehicleLoop(vehicle, 1.0 / rate, period)
+        if self._loop.steps_per_sample % self._state_every:
+            raise ConfigError(f'state_every_ticks ({self._state_every}) must divide the '
+                              f'{self._loop.steps_per_sample} steps of a driver period')
         qos = stream_qos(self._mode)
         self._pub = self.create_publisher(VehicleState, 'vehicle_state', qos)
         self._pub_sampled = self.create_publisher(VehicleState, 'vehicle_state_sampled', qos)
@@ -182,14 +188,18 @@ class VehicleDynamicsNode(Node):
 
     def _publish(self, out: Tick) -> None:
         trial = self._loop.trial.index if self._loop.trial else 0
-        stale = (self._last_steer_wall is None or
-                 self._now() - self._last_steer_wall > self._timeouts[self._source])
-        if self._mode == 'realtime' and stale and out.tick > 0:
+        stale = self._mode == 'realtime' and (   # lock-step never runs without its input
+            self._last_steer_wall is None or
+            self._now() - self._last_steer_wall > self._timeouts[self._source])
+        if stale and out.tick > 0:
             self._stats['stale_ticks'] += 1
+        self._stats['ticks'] += 1
+        publish = out.sample or out.done or out.tick % self._state_every == 0
+        if not publish:
+            return
         msg = convert.vehicle_state(out.state, t_s=out.t_s, trial_index=trial, tick=out.tick,
                                     steer_rad=out.steer_rad, throttle=out.throttle,
-                                    accel_mps2=out.accel_mps2,
-                                    stale=stale and self._mode == 'realtime', done=out.done)
+                                    accel_mps2=out.accel_mps2, stale=stale, done=out.done)
         self._pub.publish(msg)
         if out.sample or out.done:
             self._pub_sampled.publish(msg)
@@ -200,7 +210,6 @@ class VehicleDynamicsNode(Node):
             self._pub_pose.publish(convert.pose(out.state, t_s=out.t_s))
         if self._torque:
             self._pub_torque.publish(convert.torque_demand(out.torque_nm, t_s=out.t_s))
-        self._stats['ticks'] += 1
         if out.done:
             self._loop.stop()
 

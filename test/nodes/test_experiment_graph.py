@@ -26,7 +26,8 @@ pytestmark = pytest.mark.ros
 LENGTH_M, SPEED, SEED = 400.0, 20.0, 11
 
 
-def _session(tmp: Path, *, driver: str = 'typical.yaml', trials: int = 1) -> Path:
+def _session(tmp: Path, *, driver: str = 'typical.yaml', trials: int = 1,
+             state_rate_hz: float = 100.0) -> Path:
     rows = '\n'.join(f'  - {{track: {i + 1}, speed_mps: {SPEED}, width_m: 3.5, '
                      f'road: {{seed: {SEED + i}}}}}' for i in range(trials))
     path = tmp / 'session.yaml'
@@ -37,6 +38,7 @@ def _session(tmp: Path, *, driver: str = 'typical.yaml', trials: int = 1) -> Pat
         driver: {PARAMS / 'drivers' / driver}
         vehicle: {PARAMS / 'vehicle.yaml'}
         warmup_s: 2.0
+        state_rate_hz: {state_rate_hz}
         road: {{kind: random, length_m: {LENGTH_M}, cutoff_cycles_per_m: 0.1}}
         trials:
         """) + rows + '\n')
@@ -54,16 +56,16 @@ def graph_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list]:
     return tmp, _run(tmp, 'run1', trials=2)
 
 
-def test_every_tick_is_recorded_in_lock_step(graph_run):
-    """Accelerated mode drops nothing: one state and one lateral error per 2 ms tick."""
+def test_every_published_state_is_recorded_in_lock_step(graph_run):
+    """Accelerated mode drops nothing: a state and a lateral error every 5 ticks (100 Hz)."""
     _, outcomes = graph_run
     assert len(outcomes) == 2
     for o in outcomes:
         data = load_trial(o.bag_path)
         n_ticks = int(round(o.trial.duration_s / 0.002))
         vs, le = data.stream('vehicle_state'), data.stream('lateral_error')
-        assert vs['tick'].tolist() == list(range(n_ticks + 1))
-        assert le['time_s'].size == n_ticks + 1
+        assert vs['tick'].tolist() == list(range(0, n_ticks + 1, 5))
+        assert le['time_s'].size == vs['tick'].size
         assert data.stream('steer_cmd')['time_s'].size == n_ticks // 25
         assert np.all(np.diff(vs['time_s']) > 0)
         assert data.metadata['road_seed'] == SEED + o.trial.index
@@ -84,7 +86,16 @@ def test_bags_decode_with_an_independent_reader_and_no_type_registration(graph_r
                 assert np.isfinite(msg.x_m)
     own = load_trial(bag).message_counts
     assert counts == {t: n for t, n in own.items() if n}
-    assert counts['vehicle_state'] == counts['lateral_error'] > 5000
+    assert counts['vehicle_state'] == counts['lateral_error'] > 1000
+
+
+def test_full_rate_lock_step_records_every_tick(tmp_path):
+    """With state_rate_hz = rate_hz, one state and one lateral error per 2 ms tick."""
+    o = _run(tmp_path, 'full', state_rate_hz=500.0)[0]
+    data = load_trial(o.bag_path)
+    n_ticks = int(round(o.trial.duration_s / 0.002))
+    assert data.stream('vehicle_state')['tick'].tolist() == list(range(n_ticks + 1))
+    assert data.stream('lateral_error')['time_s'].size == n_ticks + 1
 
 
 def test_same_seed_gives_identical_recorded_data(graph_run, tmp_path):
@@ -119,13 +130,13 @@ def test_graph_matches_the_offline_simulation_of_the_same_seed(graph_run):
     steer = data.stream('steer_cmd')['steer_wheel_angle_rad'][:n]
     np.testing.assert_allclose(steer, sim.steer_wheel_angle_rad[:n], rtol=0, atol=1e-9)
     vs = data.stream('vehicle_state')
-    sampled = {k: v[::25][:n] for k, v in vs.items()}
+    sampled = {k: v[::5][:n] for k, v in vs.items()}     # 100 Hz recorded -> 20 Hz
     np.testing.assert_allclose(sampled['x_m'], sim.x_m[:n], rtol=0, atol=1e-8)
     np.testing.assert_allclose(sampled['yaw_rate_radps'], sim.yaw_rate_radps[:n], atol=1e-9)
     noise = data.stream('driver_internals')['noise_rad'][:n]
     np.testing.assert_allclose(noise, sim.noise_rad[:n], rtol=0, atol=1e-12)
-    # online Appendix D at 500 Hz vs the exact projection at the samples
-    e = data.stream('lateral_error')['lateral_error_m'][::25][:n]
+    # online Appendix D at 100 Hz vs the exact projection at the samples
+    e = data.stream('lateral_error')['lateral_error_m'][::5][:n]
     np.testing.assert_allclose(e, sim.lateral_error_m[:n], atol=2e-3)
 
 
