@@ -188,7 +188,8 @@ def simulate_closed_loop(road: Road, params: VirtualDriverParams, *, speed_mps: 
     steer = cols[:, 0]
     heading_err = np.angle(np.exp(1j * (rows[:, 2] - proj.road_heading_rad)))
     return SimulationResult(
-        time_s=T * np.arange(n), x_m=rows[:, 0], y_m=rows[:, 1], yaw_rad=rows[:, 2],
+        time_s=np.asarray(T * np.arange(n), dtype=np.float64),
+        x_m=rows[:, 0], y_m=rows[:, 1], yaw_rad=rows[:, 2],
         lateral_velocity_mps=rows[:, 3], yaw_rate_radps=rows[:, 4], speed_mps=float(speed_mps),
         steer_wheel_angle_rad=steer,
         steer_wheel_rate_radps=np.gradient(steer, T) if n > 1 else np.zeros(n),

@@ -306,7 +306,7 @@ class ModelVI(DriverModel):
 
     name = 'G_VI'
     has_nms = True
-    identified = ('q_y', 'q_theta', 'nms_freq_hz', 'nms_damping')
+    identified: ClassVar[tuple[str, ...]] = ('q_y', 'q_theta', 'nms_freq_hz', 'nms_damping')
     default_noise_entry = 'nms_input'
 
     def internal_model(self, speed_mps: float, params: DriverParams,

@@ -371,7 +371,8 @@ def driver_gains(params: DriverParams, speed_mps: float,
     res_th = float(k[internal.theta_index] + speed_mps * T * (idx * sol.preview_gains).sum())
     gains = DriverGains(params=params, speed_mps=float(speed_mps), internal=internal,
                         ground_state_gains=k, preview_gains=sol.preview_gains,
-                        preview_times_s=idx * T, feedback_names=internal.feedback_names,
+                        preview_times_s=np.asarray(idx * T, dtype=np.float64),
+                        feedback_names=internal.feedback_names,
                         feedback_gains=k[list(internal.feedback_indices)],
                         residual_k_y=res_y, residual_k_theta=res_th, solver=sol.solver)
     if warn and gains.relative_residual > RESIDUAL_WARN_FRACTION:

@@ -277,7 +277,8 @@ class Road:
         dpsi = np.diff(psi)
         ds = chord / _sinc(0.5 * dpsi)
         s = np.concatenate(([0.0], np.cumsum(ds)))
-        return cls(s, psi, width_m, float(x[0]), float(y[0]), name, dict(metadata or {}))
+        widths = np.broadcast_to(np.asarray(width_m, dtype=np.float64), s.shape)
+        return cls(s, psi, widths, float(x[0]), float(y[0]), name, dict(metadata or {}))
 
 
 @dataclass(frozen=True, slots=True)
@@ -354,8 +355,8 @@ def project_point(road: Road, x_m: float, y_m: float, *, s_hint_m: float | None 
     if s_hint_m is None:
         seg = np.arange(nseg)
     else:
-        lo = np.searchsorted(road.s_m, s_hint_m - window_m, side='right') - 1
-        hi = np.searchsorted(road.s_m, s_hint_m + window_m, side='left')
+        lo = int(np.searchsorted(road.s_m, s_hint_m - window_m, side='right')) - 1
+        hi = int(np.searchsorted(road.s_m, s_hint_m + window_m, side='left'))
         seg = np.arange(max(lo, 0), min(max(hi, lo + 1), nseg))
         if seg.size == 0:
             seg = np.array([min(max(lo, 0), nseg - 1)])

@@ -128,7 +128,7 @@ def random_road(length_m: float, params: RandomRoadParams = RandomRoadParams(), 
     n = int(np.ceil(length_m / dx)) + 1
     # long enough to carry the flat low-wavenumber part of the spectrum
     n_fft = 1 << int(np.ceil(np.log2(max(2 * n, 4.0 / (params.flat_below_cycles_per_m * dx)))))
-    chi = np.fft.rfftfreq(n_fft, d=dx)
+    chi = np.asarray(np.fft.rfftfreq(n_fft, d=dx), dtype=np.float64)
     dchi = chi[1]
     amp = np.sqrt(_psd(params, chi) * dchi)
     amp[0] = 0.0
@@ -137,8 +137,8 @@ def random_road(length_m: float, params: RandomRoadParams = RandomRoadParams(), 
     coeff[-1] = coeff[-1].real * np.sqrt(2.0)   # the Nyquist term is a single cosine
     psi = np.fft.irfft(coeff, n=n_fft)[:n]
     psi = psi - psi[0]
-    s = dx * np.arange(n)
-    return Road(s, psi, params.width_m, name='random_psd',
+    s = np.asarray(dx * np.arange(n), dtype=np.float64)
+    return Road(s, psi, np.full(n, params.width_m), name='random_psd',
                 metadata={'generator': 'random', 'length_m': float(length_m),
                           **asdict(params)})
 
@@ -195,7 +195,7 @@ def curve_180(radius_m: float, width_m: float, *, direction: int = 1,
     sc, psic = _curve_nodes(radius_m, direction, transition_deg, node_spacing_m)
     s = np.concatenate(([0.0], straight_in_m + sc, [straight_in_m + sc[-1] + straight_out_m]))
     psi = np.concatenate(([0.0], psic, [psic[-1]]))
-    return Road(s, psi, width_m, name='curve_180',
+    return Road(s, psi, np.full(s.size, float(width_m)), name='curve_180',
                 metadata={'generator': 'curve_180', 'radius_m': float(radius_m),
                           'direction': int(direction), 'straight_in_m': float(straight_in_m),
                           'straight_out_m': float(straight_out_m),
@@ -291,7 +291,8 @@ def straight_road(length_m: float, width_m: float) -> Road:
     """
     if not (np.isfinite(length_m) and length_m > 0.0):
         raise ConfigError(f'road length_m must be > 0, got {length_m!r}')
-    return Road(np.array([0.0, length_m]), np.zeros(2), width_m, name='straight',
+    return Road(np.array([0.0, length_m]), np.zeros(2), np.full(2, float(width_m)),
+                name='straight',
                 metadata={'generator': 'straight', 'length_m': float(length_m)})
 
 
