@@ -24,6 +24,8 @@ COMMANDS = {
     'road': ('road', 'generate a road and write it to a road file'),
     'experiment': ('experiment', 'run an experiment session with the ROS 2 node graph'),
     'bag': ('bag', 'inspect a bag, or salvage one a killed recorder left'),
+    'identify': ('identify', 'identify driver models from recorded trials (offline)'),
+    'results': ('results', 'export or show a results store'),
     'demo': ('demo', 'the main job: run the demo session and summarise it'),
 }
 

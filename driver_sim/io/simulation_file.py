@@ -1,5 +1,11 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Write an offline simulation's time series (NPZ; bags come from ``io.bag``)."""
+"""Write an offline simulation: as a trial bag (the recorder's format) or as NPZ.
+
+A bag written here has the topics and metadata the recorder writes for a virtual driver
+(``trial``, ``road``, ``vehicle_state``, ``steer_cmd``, ``driver_internals``,
+``lateral_error``), one message per driver sample, serialized by rosbags without ROS. So
+synthetic and recorded trials go through one identification path.
+"""
 
 from __future__ import annotations
 
@@ -11,20 +17,125 @@ from typing import Any
 import numpy as np
 
 from driver_sim.core.closed_loop import SimulationResult
+from driver_sim.core.lateral_error import lane_departure, lane_margin_m
 from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.road import Road
+from driver_sim.io.bag import TOPIC_TYPES, TRIAL_METADATA_KEY, BagWriter, typestore
 from driver_sim.io.params_file import driver_mapping
 
-__all__ = ['write_simulation']
+__all__ = ['write_simulation', 'write_simulation_bag']
+
+_TOPICS = ('trial', 'road', 'vehicle_state', 'steer_cmd', 'driver_internals',
+           'lateral_error')
+
+
+def _stamp(types: Any, t: float) -> Any:
+    ns = int(round(t * 1e9))
+    return types['builtin_interfaces/msg/Time'](sec=ns // 1_000_000_000,
+                                                nanosec=ns % 1_000_000_000)
+
+
+def write_simulation_bag(result: SimulationResult, road: Road, driver: VirtualDriverParams,
+                         path: str | Path, *, metadata: dict[str, Any] | None = None,
+                         vehicle_width_m: float = 2.0, warmup_s: float = 10.0,
+                         storage: str = 'mcap') -> Path:
+    """Write `result` as a trial bag at `path` (a new directory).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    road : Road
+        Its road.
+    driver : VirtualDriverParams
+        The true driver (recorded as the trial's truth).
+    path : str or Path
+        Bag directory to create.
+    metadata : dict, optional
+        More trial metadata (seeds, session names).
+    vehicle_width_m : float, optional
+        W_v, for the buzzer state.
+    warmup_s : float, optional
+        Warm-up recorded in the trial metadata (the identification drops it).
+    storage : {'mcap', 'sqlite3'}
+        Storage plugin.
+
+    Returns
+    -------
+    Path
+        The bag directory.
+    """
+    store = typestore()
+    types = store.types
+    t0 = float(result.time_s[0])
+    truth = driver_mapping(driver, design_speed_mps=result.speed_mps)
+    meta = {'session': 'simulation', 'trial_index': 0, 'track': 1, 'steering': 'virtual',
+            'speed_mps': result.speed_mps, 'width_m': float(result.lane_width_m[0]),
+            'warmup_s': warmup_s, 'start_time_s': t0,
+            'duration_s': float(result.time_s[-1] - t0), 'clock_mode': 'offline',
+            'driver': {'truth': truth}, 'road': {'name': road.name, **road.metadata},
+            'source': 'driver-sim simulate', **(metadata or {})}
+    meta['road_seed'] = meta.get('road_seed', road.metadata.get('seed'))
+    writer = BagWriter(path, {t: TOPIC_TYPES[t] for t in _TOPICS}, storage=storage,
+                       custom_data={TRIAL_METADATA_KEY: json.dumps(meta, default=str)})
+
+    def header(t: float) -> Any:
+        return types['std_msgs/msg/Header'](stamp=_stamp(types, t), frame_id='map')
+
+    def write(topic: str, t: float, msg: Any) -> None:
+        writer.write(topic, int(round(t * 1e9)), store.serialize_cdr(msg, TOPIC_TYPES[topic]))
+
+    write('trial', t0, types[TOPIC_TYPES['trial']](
+        header=header(t0), session=meta['session'], trial_index=0, event='start',
+        speed_mps=result.speed_mps, warmup_s=warmup_s,
+        metadata_json=json.dumps(meta, default=str)))
+    write('road', t0, types[TOPIC_TYPES['road']](
+        header=header(t0), trial_index=0, name=road.name, x0_m=road.x0_m, y0_m=road.y0_m,
+        s_m=road.s_m.copy(), heading_rad=road.heading_rad.copy(), width_m=road.width_m.copy(),
+        vehicle_width_m=vehicle_width_m, metadata_json=json.dumps(road.metadata, default=float)))
+    margin = lane_margin_m(result.lane_width_m, vehicle_width_m)
+    out = lane_departure(result.lateral_error_m, result.lane_width_m, vehicle_width_m)
+    period = result.sample_period_s
+    for k, t in enumerate(result.time_s.tolist()):
+        steer = float(result.steer_wheel_angle_rad[k])
+        write('vehicle_state', t, types[TOPIC_TYPES['vehicle_state']](
+            header=header(t), trial_index=0, tick=k, x_m=float(result.x_m[k]),
+            y_m=float(result.y_m[k]), yaw_rad=float(result.yaw_rad[k]),
+            lateral_velocity_mps=float(result.lateral_velocity_mps[k]),
+            yaw_rate_radps=float(result.yaw_rate_radps[k]), speed_mps=result.speed_mps,
+            longitudinal_accel_mps2=0.0,
+            steer_wheel_angle_rad=float(result.steer_wheel_angle_rad[k - 1]) if k else 0.0,
+            throttle=0.0, steer_input_stale=False, trial_done=False))
+        write('steer_cmd', t, types[TOPIC_TYPES['steer_cmd']](
+            header=header(t), source=1, steer_wheel_angle_rad=steer,
+            steer_wheel_rate_radps=float(result.steer_wheel_rate_radps[k]), stale=False))
+        write('driver_internals', t, types[TOPIC_TYPES['driver_internals']](
+            header=header(t), model=driver.driver.model, design_speed_mps=result.speed_mps,
+            preview_spacing_m=result.speed_mps * period, s_p0_m=float(result.s_m[k]),
+            preview_offsets_m=result.preview_offsets_m[k].copy(),
+            lqr_output_rad=float(result.lqr_output_rad[k]),
+            nms_input_rad=float(result.nms_input_rad[k]), noise_rad=float(result.noise_rad[k]),
+            steer_wheel_angle_rad=steer, saturated=bool(result.saturated[k])))
+        write('lateral_error', t, types[TOPIC_TYPES['lateral_error']](
+            header=header(t), s_m=float(result.s_m[k]),
+            lateral_error_m=float(result.lateral_error_m[k]),
+            heading_error_rad=float(result.heading_error_rad[k]),
+            lane_width_m=float(result.lane_width_m[k]), lane_margin_m=float(margin[k]),
+            lane_departure=bool(out[k]), p95_lateral_error_m=0.0, p95_heading_error_rad=0.0,
+            buzzer_time_s=0.0, warmup=bool(t - t0 < warmup_s)))
+    writer.close()
+    return Path(path)
 
 
 def write_simulation(result: SimulationResult, road: Road, driver: VirtualDriverParams,
                      path: str | Path, *, metadata: dict[str, Any] | None = None) -> Path:
-    """Write `result` to `path` (.npz); every array under its field name, plus ``meta``."""
+    """Write `result` to `path`: a ``.npz`` file, or else a trial bag directory."""
     p = Path(path)
+    if p.suffix != '.npz':
+        return write_simulation_bag(result, road, driver, p, metadata=metadata)
     meta = {'driver': driver_mapping(driver, design_speed_mps=result.speed_mps),
             'road': {'name': road.name, **road.metadata}, **(metadata or {})}
     arrays = {f.name: np.asarray(getattr(result, f.name))
               for f in dataclasses.fields(result)}
     np.savez_compressed(p, meta=np.array(json.dumps(meta, default=float)), **arrays)
-    return p if p.suffix == '.npz' else p.with_suffix(p.suffix + '.npz')
+    return p

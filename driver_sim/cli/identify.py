@@ -1,0 +1,80 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Identify driver models from recorded trials (Odhams 2006, ch. 4 direct method, ch. 5)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from driver_sim.cli.common import emit
+from driver_sim.core.driver_model import DRIVER_MODELS, get_driver_model
+from driver_sim.errors import ConfigError
+from driver_sim.io.results_store import ResultsStore
+from driver_sim.offline.batch import expand_bags, make_jobs, parse_delays, run_batch
+
+__all__ = ['add_arguments', 'run']
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of ``driver-sim identify``."""
+    p.add_argument('bags', nargs='+', metavar='BAG_OR_DIR', help='bags, or directories of bags')
+    p.add_argument('--models', default='G_I',
+                   help=f'comma-separated models ({",".join(DRIVER_MODELS)}; default G_I)')
+    g = p.add_mutually_exclusive_group()
+    g.add_argument('--delay-s', type=float, default=None, help="fixed tau' [s] (default 0.2)")
+    g.add_argument('--delays', default=None,
+                   help="sweep tau' over a list: 0.1,0.2 or 0.05:0.3:0.05 (section 5.2)")
+    g.add_argument('--search-delays', default=None,
+                   help="choose tau' among these by shifting at every point (eq. 4.17)")
+    p.add_argument('--noise-order', default='2/2',
+                   help="noise model H'=C/A order nc/na (2/2, 4/4, 5/5), aic, bic or white")
+    p.add_argument('--max-iterations', type=int, default=10,
+                   help='model/noise iterations (thesis: 10 in chapter 5)')
+    p.add_argument('--workers', type=int, default=0, help='processes (default: one per core)')
+    p.add_argument('--scheduler', default=None,
+                   help='run on a Dask cluster at this address (tcp://host:8786)')
+    p.add_argument('--store', default='results.sqlite', help='results database (resumable)')
+    p.add_argument('--json', action='store_true', help='one JSON line at the end')
+
+
+def _progress(done: int, total: int, elapsed: float) -> None:
+    rate = done / elapsed if elapsed > 0 else 0.0
+    eta = (total - done) / rate if rate > 0 else 0.0
+    bar = '#' * int(30 * done / max(total, 1))
+    sys.stderr.write(f'\r[{bar:<30}] {done}/{total} jobs  {rate:.2f}/s  ETA {eta:5.0f} s')
+    if done == total:
+        sys.stderr.write('\n')
+    sys.stderr.flush()
+
+
+def run(args: argparse.Namespace) -> int:
+    """Build the jobs, run the ones not in the store, report."""
+    models = [get_driver_model(m).name for m in args.models.split(',') if m.strip()]
+    if not models:
+        raise ConfigError('--models is empty; name at least one model, e.g. G_I')
+    sweep = args.delays is not None
+    search = args.search_delays is not None
+    if sweep:
+        delays = parse_delays(args.delays)
+    elif search:
+        delays = parse_delays(args.search_delays)
+    else:
+        delays = (0.2 if args.delay_s is None else args.delay_s,)
+    bags = expand_bags(args.bags)
+    jobs = make_jobs(bags, models, delays, sweep=sweep, search=search,
+                     noise_order=args.noise_order, max_iterations=args.max_iterations)
+    store = ResultsStore(args.store)
+    try:
+        summary = run_batch(jobs, store, workers=args.workers, scheduler=args.scheduler,
+                            progress=None if args.json else _progress)
+    finally:
+        store.close()
+    data = {'bags': len(bags), 'jobs': summary.jobs, 'skipped_done': summary.skipped,
+            'rows_written': summary.rows, 'errors': summary.errors,
+            'flagged': summary.flagged, 'wall_time_s': summary.wall_time_s,
+            'crashed_workers': summary.crashed_workers, 'store': args.store}
+    emit(data, as_json=args.json,
+         text=f'{summary.jobs} jobs ({summary.skipped} already in {args.store}): '
+              f'{summary.rows} results, {summary.flagged} flagged, {summary.errors} errors, '
+              f'{summary.wall_time_s:.1f} s')
+    return 0

@@ -1,0 +1,49 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Export or list the fits of a results store."""
+
+from __future__ import annotations
+
+import argparse
+
+from driver_sim.cli.common import emit
+from driver_sim.io.results_store import ResultsStore
+
+__all__ = ['add_arguments', 'run']
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of ``driver-sim results``."""
+    sub = p.add_subparsers(dest='action', metavar='ACTION', required=True)
+    e = sub.add_parser('export', help='write every fit to a CSV file (one row per fit)')
+    e.add_argument('--store', default='results.sqlite', help='results database')
+    e.add_argument('--csv', required=True, help='CSV file to write')
+    e.add_argument('--json', action='store_true', help='one JSON line')
+    s = sub.add_parser('show', help='print the fits')
+    s.add_argument('--store', default='results.sqlite', help='results database')
+    s.add_argument('--json', action='store_true', help='one JSON line')
+
+
+def run(args: argparse.Namespace) -> int:
+    """Export or show."""
+    store = ResultsStore(args.store)
+    try:
+        if args.action == 'export':
+            n = store.export_csv(args.csv)
+            emit({'rows': n, 'csv': args.csv}, as_json=args.json,
+                 text=f'wrote {n} fits to {args.csv}')
+            return 0
+        rows = list(store.rows())
+    finally:
+        store.close()
+    lines = []
+    for r in rows:
+        trial = '-' if r['trial_index'] is None else r['trial_index']
+        head = (f"{r['session'] or '-':>16} trial {trial:>2} {r['model']:<6} "
+                f"tau'={r['delay_s']:.2f} {r['status']:<7} ")
+        if r['status'] == 'error':
+            lines.append(head + (r['message'] or '').splitlines()[0])
+        else:
+            lines.append(head + f"q_y={r['q_y']:.4g} q_theta={r['q_theta']:.4g} "
+                                f"Xi(upsilon)={r['xi_upsilon_deg']:.2f} deg")
+    emit({'fits': rows}, as_json=args.json, text='\n'.join(lines) or 'no fits')
+    return 0

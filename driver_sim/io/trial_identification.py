@@ -1,0 +1,167 @@
+# SPDX-License-Identifier: Apache-2.0
+"""A recorded trial -> `IdentificationData` at the model period (Odhams 2006, 5.1.2-5.1.3).
+
+1. The sample instants are ``t_k = t_0 + skip + k T``: the first `skip` seconds (the trial's
+   warm-up, 10 s in section 5.1.2) are dropped.
+2. Vehicle states (500 Hz in real time, ``state_rate_hz`` when accelerated) are resampled at
+   ``t_k`` after a zero-phase 8th-order Butterworth low-pass at 0.4/T (8 Hz for T = 0.05 s),
+   so nothing above the model's Nyquist frequency aliases. Where a recorded stream already
+   has a sample at every ``t_k`` (a virtual driver's commands, the states at its instants)
+   those samples are used as they are.
+3. The steering-wheel angle is the accepted source's ``steer_cmd`` (the human wheel or the
+   virtual driver), falling back to the angle the vehicle applied; its rate is the central
+   difference at T.
+4. The preview offsets a driver would have seen are computed from the recorded pose and the
+   recorded road with the core's preview algorithm (section 3.4.2): a human publishes none.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy import signal
+
+from driver_sim.core.preview import preview_offsets
+from driver_sim.errors import BagFormatError, ConfigError
+from driver_sim.identification.data import IdentificationData
+from driver_sim.io.trial_data import TrialData
+
+__all__ = ['identification_data_from_trial', 'resample_at']
+
+FloatArray = npt.NDArray[np.float64]
+
+_SOURCE = {'human': 0, 'virtual': 1}
+
+
+def resample_at(t: FloatArray, x: FloatArray, t_new: FloatArray, *,
+                sample_period_s: float) -> FloatArray:
+    """Anti-aliased resampling of `x(t)` at `t_new` (exact samples when they exist).
+
+    Parameters
+    ----------
+    t : (n,) ndarray
+        Increasing sample times [s].
+    x : (n,) ndarray
+        Values.
+    t_new : (m,) ndarray
+        Times wanted [s], inside ``[t[0], t[-1]]``.
+    sample_period_s : float
+        The new period T; the low-pass corner is 0.4/T.
+
+    Returns
+    -------
+    (m,) ndarray
+        ``x`` at `t_new`.
+    """
+    idx = np.searchsorted(t, t_new)
+    idx = np.clip(idx, 0, t.size - 1)
+    near = np.minimum(np.abs(t[idx] - t_new),
+                      np.abs(t[np.maximum(idx - 1, 0)] - t_new))
+    if np.all(near < 1e-6):                     # every instant was recorded: take it
+        pick = np.where(np.abs(t[idx] - t_new) < 1e-6, idx, np.maximum(idx - 1, 0))
+        return np.asarray(x[pick], dtype=float)
+    dt = float(np.median(np.diff(t)))
+    nyq = 0.5 / dt
+    corner = 0.4 / sample_period_s
+    y = x
+    if corner < 0.95 * nyq and x.size > 60:
+        sos = signal.butter(8, corner / nyq, output='sos')
+        y = signal.sosfiltfilt(sos, x)
+    return np.asarray(np.interp(t_new, t, y), dtype=float)
+
+
+def identification_data_from_trial(trial: TrialData, *, sample_period_s: float = 0.05,
+                                   preview_time_s: float = 4.0,
+                                   skip_s: float | None = None) -> IdentificationData:
+    """The driver's inputs and output of a recorded trial, ready for identification.
+
+    Parameters
+    ----------
+    trial : TrialData
+        From ``io.trial_data.load_trial``.
+    sample_period_s : float, optional
+        Model period T [s] (0.05).
+    preview_time_s : float, optional
+        Preview computed for each sample [s] (4.0; the models use at most this).
+    skip_s : float, optional
+        Leading data to drop [s]; default the trial's ``warmup_s`` (10 s, section 5.1.2).
+
+    Returns
+    -------
+    IdentificationData
+        With the trial metadata (and the bag path) in ``metadata``.
+
+    Raises
+    ------
+    BagFormatError
+        If the bag lacks the vehicle states or the road (the message lists what it has).
+    ConfigError
+        If the trial is not at a fixed speed, or too short for the preview and warm-up.
+    """
+    meta: dict[str, Any] = dict(trial.metadata)
+    speed = float(meta.get('speed_mps', 0.0) or 0.0)
+    if speed <= 0.0:
+        raise ConfigError(f'{trial.path}: identification needs a fixed-speed trial '
+                          f'(speed_mps > 0), got {speed!r}; free-speed trials have no single U')
+    if trial.road is None:
+        raise BagFormatError(f'{trial.path} has no road message; it is needed for the '
+                             'preview offsets')
+    vs = trial.stream('vehicle_state')
+    period = float(sample_period_s)
+    skip = float(meta.get('warmup_s', 10.0)) if skip_s is None else float(skip_s)
+    t = vs['time_s']
+    t0, t_end = float(t[0]), float(t[-1])
+    cmd = _accepted_steer(trial, meta)
+    if cmd is not None:        # the last state (trial done) has no command: stop before it
+        t_end = min(t_end, float(cmd[0][-1]))
+    n = int(np.floor((t_end - t0 - skip) / period + 1e-9)) + 1
+    need_s = 2.0 * preview_time_s + 5.0
+    if n * period < need_s:
+        raise ConfigError(f'{trial.path}: only {max(n, 0) * period:.1f} s remain after the '
+                          f'{skip:g} s warm-up, but at least {need_s:g} s are needed '
+                          f'(twice the {preview_time_s:g} s preview plus 5 s)')
+    tk = t0 + skip + period * np.arange(n)
+    tk = tk[tk <= t_end + 1e-9]
+    states = {k: resample_at(t, vs[k].astype(float), tk, sample_period_s=period)
+              for k in ('lateral_velocity_mps', 'yaw_rate_radps')}
+    # the pose is smooth: interpolate it (unwrapped yaw) without filtering
+    x = np.interp(tk, t, vs['x_m'])
+    y = np.interp(tk, t, vs['y_m'])
+    yaw = np.interp(tk, t, np.unwrap(vs['yaw_rad']))
+    if cmd is not None and cmd[0][0] <= tk[0] + 1e-6:
+        steer = resample_at(cmd[0], cmd[1], tk, sample_period_s=period)
+    else:   # no usable command stream: the angle the vehicle applied
+        steer = resample_at(t, vs['steer_wheel_angle_rad'].astype(float), tk,
+                            sample_period_s=period)
+    n_p = int(round(preview_time_s / period))
+    offsets = np.empty((tk.size, n_p + 1))
+    hint = None
+    for k in range(tk.size):
+        pv = preview_offsets(trial.road, float(x[k]), float(y[k]), float(yaw[k]),
+                             speed_mps=speed, sample_period_s=period, preview_points=n_p,
+                             s_hint_m=hint)
+        offsets[k] = pv.offsets_m
+        hint = pv.s_p0_m + speed * period
+    meta.update(bag_path=str(trial.path), skip_s=skip, t0_s=float(tk[0]))
+    return IdentificationData(
+        steer_wheel_angle_rad=steer, steer_wheel_rate_radps=np.gradient(steer, period),
+        lateral_velocity_mps=states['lateral_velocity_mps'],
+        yaw_rate_radps=states['yaw_rate_radps'], preview_offsets_m=offsets,
+        speed_mps=speed, sample_period_s=period, metadata=meta)
+
+
+def _accepted_steer(trial: TrialData, meta: dict[str, Any],
+                    ) -> tuple[FloatArray, FloatArray] | None:
+    """(times, angles) of the steer_cmd source the vehicle accepted, if recorded."""
+    cmd = trial.streams.get('steer_cmd')
+    if cmd is None or cmd['time_s'].size < 10:
+        return None
+    source = _SOURCE.get(str(meta.get('steering', '')))
+    keep = (cmd['source'] == source) if source is not None else np.ones(cmd['time_s'].size,
+                                                                        dtype=bool)
+    if np.sum(keep) < 10:
+        return None
+    return (np.asarray(cmd['time_s'][keep], dtype=float),
+            np.asarray(cmd['steer_wheel_angle_rad'][keep], dtype=float))

@@ -1,0 +1,339 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Batches of identifications: bags x models x delays, in processes or on a Dask cluster.
+
+A *job* is one bag and one model, with one fixed delay, a delay search, or a list of delays
+swept (the section 5.2 study: fits at several delays of one trial share its data and its
+cost window). Each worker reads its bag once. Results go to the store as each job
+finishes, so an interrupted batch resumes where it stopped, and a failing bag or a crashed
+worker costs only its own job (an ``error`` row), never other results.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import hashlib
+import json
+import multiprocessing
+import os
+import time
+import traceback
+import warnings
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from driver_sim.errors import ConfigError, DriverSimError
+from driver_sim.io.results_store import ResultsStore, fit_row
+
+__all__ = ['BatchSummary', 'FitJob', 'expand_bags', 'make_jobs', 'run_batch', 'run_job']
+
+#: Environment for worker processes: one BLAS thread each (the fits are small products).
+SINGLE_THREAD_ENV = {'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1',
+                     'MKL_NUM_THREADS': '1', 'NUMEXPR_NUM_THREADS': '1'}
+
+
+@dataclass(frozen=True)
+class FitJob:
+    """One bag, one model, the delays to fit.
+
+    Attributes
+    ----------
+    bag : str
+        Bag directory.
+    model : str
+        ``G_I`` ... ``G_VIII``.
+    delays_s : tuple of float
+        One delay (fixed), or several (swept, or searched when `search` is True).
+    search : bool
+        Choose the delay among `delays_s` by shifting, for every evaluated point (eq. 4.17).
+    noise_order : str
+        ``'2/2'``-style order, ``'aic'``/``'bic'``, or ``'white'`` (H' = 1).
+    max_iterations : int
+        Iterations of model selection and noise fitting (thesis: 10 in chapter 5).
+    """
+
+    bag: str
+    model: str
+    delays_s: tuple[float, ...]
+    search: bool = False
+    noise_order: str = '2/2'
+    max_iterations: int = 10
+    fingerprint: str = field(default='', compare=False)
+
+    @property
+    def mode(self) -> str:
+        """fixed | sweep | search."""
+        if self.search:
+            return 'search'
+        return 'fixed' if len(self.delays_s) == 1 else 'sweep'
+
+    def keys(self) -> list[str]:
+        """The store job_key of each row this job writes."""
+        base = [self.fingerprint or self.bag, self.model, self.noise_order,
+                str(self.max_iterations), self.mode]
+        if self.mode == 'sweep':
+            return [_key(*base, f'{d:.4f}') for d in self.delays_s]
+        return [_key(*base, ','.join(f'{d:.4f}' for d in self.delays_s))]
+
+
+def _key(*parts: str) -> str:
+    return hashlib.sha256('|'.join(parts).encode()).hexdigest()[:32]
+
+
+def bag_fingerprint(bag: Path) -> str:
+    """sha256 of the storage file's size and its first and last MiB (cheap, stable)."""
+    files = sorted([*bag.glob('*.mcap'), *bag.glob('*.db3')])
+    h = hashlib.sha256()
+    for f in files:
+        size = f.stat().st_size
+        h.update(f'{f.name}:{size}'.encode())
+        with f.open('rb') as fh:
+            h.update(fh.read(1 << 20))
+            if size > 1 << 20:
+                fh.seek(max(size - (1 << 20), 0))
+                h.update(fh.read(1 << 20))
+    return h.hexdigest()[:32]
+
+
+def expand_bags(paths: Iterable[str | Path]) -> list[Path]:
+    """Bag directories named, or found below the directories named."""
+    out: list[Path] = []
+    for p in map(Path, paths):
+        if not p.exists():
+            raise ConfigError(f'{p} does not exist')
+        if any(p.glob('*.mcap')) or any(p.glob('*.db3')) or (p / 'metadata.yaml').exists():
+            out.append(p)
+            continue
+        found = sorted({f.parent for pat in ('*.mcap', '*.db3', 'metadata.yaml')
+                        for f in p.rglob(pat)})
+        if not found:
+            raise ConfigError(f'{p} holds no bags (no .mcap, .db3 or metadata.yaml below it)')
+        out.extend(found)
+    return list(dict.fromkeys(out))
+
+
+def parse_delays(text: str) -> tuple[float, ...]:
+    """``'0.2'``, ``'0.1,0.2'`` or ``'0.05:0.3:0.05'`` (start:stop:step, stop included)."""
+    try:
+        if ':' in text:
+            start, stop, step = (float(v) for v in text.split(':'))
+            n = int(round((stop - start) / step)) + 1
+            return tuple(round(start + i * step, 10) for i in range(n))
+        return tuple(float(v) for v in text.split(','))
+    except ValueError:
+        raise ConfigError(f'cannot read delays {text!r}; write 0.2, 0.1,0.2 or '
+                          '0.05:0.3:0.05') from None
+
+
+def make_jobs(bags: Sequence[Path], models: Sequence[str], delays_s: Sequence[float], *,
+              sweep: bool, search: bool = False, noise_order: str = '2/2',
+              max_iterations: int = 10) -> list[FitJob]:
+    """Jobs for every bag and model; each bag is fingerprinted once."""
+    jobs = []
+    for bag in bags:
+        fp = bag_fingerprint(bag)
+        for model in models:
+            if sweep:
+                jobs.append(FitJob(str(bag), model, tuple(delays_s), False, noise_order,
+                                   max_iterations, fp))
+            elif search:
+                jobs.append(FitJob(str(bag), model, tuple(delays_s), True, noise_order,
+                                   max_iterations, fp))
+            else:
+                jobs.extend(FitJob(str(bag), model, (d,), False, noise_order, max_iterations,
+                                   fp) for d in delays_s)
+    return jobs
+
+
+def _software() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    from driver_sim.experiment.runner import git_revision
+    try:
+        v = version('driver_sim')
+    except PackageNotFoundError:
+        v = 'source'
+    return f'driver_sim {v} ({git_revision()})'
+
+
+def _bag_columns(meta: dict[str, Any], job: FitJob) -> dict[str, Any]:
+    truth = (meta.get('driver') or {}).get('truth')
+    return {'bag_path': job.bag, 'bag_fingerprint': job.fingerprint,
+            'session': meta.get('session'), 'subject': meta.get('subject'),
+            'track': meta.get('track'), 'trial_index': meta.get('trial_index'),
+            'speed_mps': meta.get('speed_mps'), 'width_m': meta.get('width_m'),
+            'road_seed': meta.get('road_seed'), 'steering': meta.get('steering'),
+            'truth_json': json.dumps(truth) if truth else None}
+
+
+def _options(job: FitJob) -> Any:
+    from driver_sim.identification import FitOptions
+
+    if job.noise_order == 'white':
+        return FitOptions(noise_model='white', max_iterations=1)
+    order: tuple[int, int] | str = job.noise_order
+    if '/' in job.noise_order:
+        nc, na = job.noise_order.split('/')
+        order = (int(nc), int(na))
+    return FitOptions(noise_order=order, max_iterations=job.max_iterations)
+
+
+def run_job(job: FitJob) -> list[dict[str, Any]]:
+    """Run one job in this process; returns its store rows (an error row on failure)."""
+    for k, v in SINGLE_THREAD_ENV.items():
+        os.environ.setdefault(k, v)
+    from driver_sim.identification import fit_delay_sweep, fit_driver_model
+    from driver_sim.io.trial_data import load_trial
+    from driver_sim.io.trial_identification import identification_data_from_trial
+
+    keys = job.keys()
+    meta: dict[str, Any] = {}
+    try:
+        trial = load_trial(job.bag)
+        meta = dict(trial.metadata)
+        data = identification_data_from_trial(trial)
+        options = _options(job)
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore')   # doubtful fits are flagged in the rows
+            if job.mode == 'sweep':
+                results = list(fit_delay_sweep(data, job.model, job.delays_s, options=options))
+            elif job.mode == 'search':
+                results = [fit_driver_model(data, job.model, delay_candidates_s=job.delays_s,
+                                            options=options)]
+            else:
+                results = [fit_driver_model(data, job.model, delay_s=job.delays_s[0],
+                                            options=options)]
+        software = _software()
+        opts = asdict(options) if hasattr(options, '__dataclass_fields__') else {}
+        return [fit_row(r, job_key=k, bag=_bag_columns(meta, job), delay_mode=job.mode,
+                        noise_order=job.noise_order, options=opts, software=software)
+                for k, r in zip(keys, results)]
+    except (DriverSimError, OSError, ValueError) as err:
+        return error_rows(job, f'{type(err).__name__}: {err}', meta)
+    except Exception as err:   # a bug must not stop the batch; keep the traceback
+        return error_rows(job, f'{type(err).__name__}: {err}\n{traceback.format_exc()}', meta)
+
+
+def error_rows(job: FitJob, message: str, meta: dict[str, Any] | None = None,
+               ) -> list[dict[str, Any]]:
+    """Store rows recording that `job` failed."""
+    delays = job.delays_s if job.mode == 'sweep' else job.delays_s[:1]
+    return [{'job_key': k, **_bag_columns(meta or {}, job), 'model': job.model,
+             'delay_s': d, 'delay_mode': job.mode, 'noise_order': job.noise_order,
+             'status': 'error', 'message': message[:4000]}
+            for k, d in zip(job.keys(), delays)]
+
+
+@dataclass(frozen=True)
+class BatchSummary:
+    """What a batch did."""
+
+    jobs: int
+    skipped: int
+    rows: int
+    errors: int
+    flagged: int
+    wall_time_s: float
+    crashed_workers: int
+
+
+def run_batch(jobs: Sequence[FitJob], store: ResultsStore, *, workers: int = 0,
+              scheduler: str | None = None,
+              progress: Callable[[int, int, float], None] | None = None,
+              job_fn: Callable[[FitJob], list[dict[str, Any]]] = run_job) -> BatchSummary:
+    """Run the jobs not yet in `store`, writing rows as they finish.
+
+    Parameters
+    ----------
+    jobs : sequence of FitJob
+        From `make_jobs`.
+    store : ResultsStore
+        Where rows go (and which jobs are already done).
+    workers : int, optional
+        Local worker processes (0: one per core). Ignored with `scheduler`.
+    scheduler : str, optional
+        Address of a Dask distributed scheduler (``tcp://host:8786``) to run on instead.
+    progress : callable, optional
+        ``progress(done, total, elapsed_s)`` after each job.
+    job_fn : callable, optional
+        What runs one job (a picklable module-level function; `run_job` by default).
+
+    Returns
+    -------
+    BatchSummary
+        Counts and timing.
+    """
+    done = store.done_keys()
+    todo = [j for j in jobs if not set(j.keys()) <= done]
+    t0 = time.monotonic()
+    counts = {'rows': 0, 'errors': 0, 'flagged': 0, 'jobs': 0, 'crashed': 0}
+
+    def record(rows: list[dict[str, Any]]) -> None:
+        store.add(rows)
+        counts['rows'] += len(rows)
+        counts['errors'] += sum(r['status'] == 'error' for r in rows)
+        counts['flagged'] += sum(r['status'] == 'flagged' for r in rows)
+        counts['jobs'] += 1
+        if progress is not None:
+            progress(counts['jobs'], len(todo), time.monotonic() - t0)
+
+    if scheduler:
+        _run_dask(todo, scheduler, record, job_fn)
+    else:
+        counts['crashed'] = _run_local(todo, workers or os.cpu_count() or 1, record, job_fn)
+    return BatchSummary(len(jobs), len(jobs) - len(todo), counts['rows'], counts['errors'],
+                        counts['flagged'], time.monotonic() - t0, counts['crashed'])
+
+
+def _run_local(todo: list[FitJob], workers: int,
+               record: Callable[[list[dict[str, Any]]], None],
+               job_fn: Callable[[FitJob], list[dict[str, Any]]]) -> int:
+    """Process pool; a crashed worker loses only its own job (retried once, then an error)."""
+    if workers == 1:
+        for job in todo:
+            record(job_fn(job))
+        return 0
+    for k, v in SINGLE_THREAD_ENV.items():      # inherited by the spawned workers
+        os.environ.setdefault(k, v)
+    ctx = multiprocessing.get_context('spawn')
+    pending = list(todo)
+    attempts: dict[FitJob, int] = {}
+    crashed = 0
+    while pending:
+        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futures = {pool.submit(job_fn, j): j for j in pending}
+            pending = []
+            broken = False
+            for fut in cf.as_completed(futures):
+                job = futures[fut]
+                try:
+                    record(fut.result())
+                except cf.process.BrokenProcessPool:
+                    broken = True
+                    attempts[job] = attempts.get(job, 0) + 1
+                    if attempts[job] >= 2:
+                        record(error_rows(job, 'the worker process running this job died '
+                                               '(twice); see the system log'))
+                    else:
+                        pending.append(job)
+            if broken:
+                crashed += 1
+    return crashed
+
+
+def _run_dask(todo: list[FitJob], scheduler: str,
+              record: Callable[[list[dict[str, Any]]], None],
+              job_fn: Callable[[FitJob], list[dict[str, Any]]]) -> None:
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError as err:
+        raise ConfigError('--scheduler needs dask.distributed: pip install "dask[distributed]"') \
+            from err
+    with Client(scheduler, timeout=30) as client:
+        futures = client.map(job_fn, todo, pure=False)
+        for fut in as_completed(futures):
+            try:
+                record(fut.result())
+            except Exception as err:   # the worker died or the task was lost
+                record(error_rows(todo[futures.index(fut)], f'dask: {err}'))
