@@ -26,6 +26,8 @@ COMMANDS = {
     'bag': ('bag', 'inspect a bag, or salvage one a killed recorder left'),
     'identify': ('identify', 'identify driver models from recorded trials (offline)'),
     'results': ('results', 'export or show a results store'),
+    'validate': ('validate', 'reproduce the chapter-4 validation against Table 4.2'),
+    'report': ('report', 'figures and an HTML index of a results store'),
     'demo': ('demo', 'the main job: run the demo session and summarise it'),
 }
 

@@ -1,12 +1,14 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The main job: drive the demo session through the ROS 2 graph and summarise it."""
+"""The main job: drive the demo session through the ROS 2 graph, then identify the driver."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
+from driver_sim.cli.common import emit
 from driver_sim.errors import ConfigError
 
 __all__ = ['add_arguments', 'find_params_file', 'run']
@@ -27,15 +29,49 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--session', default=None,
                    help='session file (default params/experiments/demo.yaml)')
     p.add_argument('--out', default='demo_out', help='output directory (default %(default)s)')
+    p.add_argument('--model', default='G_I', help='model to identify (default %(default)s)')
     p.add_argument('--json', action='store_true', help='one JSON line')
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the demo session accelerated with the typical virtual driver and summarise."""
-    from driver_sim.cli import experiment
+    """Run the demo session accelerated with the typical virtual driver; identify it."""
+    from driver_sim.experiment.runner import ExperimentRunner
+    from driver_sim.experiment.session import load_session
+    from driver_sim.io.results_store import ResultsStore
+    from driver_sim.io.trial_data import load_trial, trial_summary
+    from driver_sim.offline.batch import make_jobs, run_batch
 
-    session = args.session or str(find_params_file('params/experiments/demo.yaml'))
-    ns = argparse.Namespace(session=session, out=args.out, clock=None, steering=None,
-                            driver=None, trials=None, storage='mcap', domain_id=None,
-                            json=args.json)
-    return experiment.run(ns)
+    session = load_session(args.session or find_params_file('params/experiments/demo.yaml'))
+    say = (lambda _line: None) if args.json else print
+    outcomes = ExperimentRunner(session, args.out, progress=say).run()
+    trials = []
+    for o in outcomes:
+        summary = trial_summary(load_trial(o.bag_path))
+        trials.append({'track': o.trial.track, 'speed_mps': o.trial.speed_mps,
+                       'bag': str(o.bag_path), **summary})
+    say('')
+    for t in trials:
+        say(f"track {t['track']} at {t['speed_mps']:g} m/s: RMS steer {t['rms_steer_deg']:.2f} "
+            f"deg, p95 |lateral error| {t['p95_lateral_error_m']:.3f} m, out of lane "
+            f"{t['buzzer_time_s']:.1f} s, bag {t['bag']}")
+    store_path = Path(args.out) / session.name / 'results.sqlite'
+    store = ResultsStore(store_path)
+    jobs = make_jobs([o.bag_path for o in outcomes], [args.model], [0.2], sweep=False)
+    run_batch(jobs, store, workers=0)
+    fits = [r for r in store.rows() if r['model'] == args.model and r['delay_s'] == 0.2]
+    store.close()
+    say(f"\nidentified {args.model} (tau' = 0.2 s, [2/2] noise model) vs the true driver:")
+    for r in fits:
+        truth = json.loads(r['truth_json'] or '{}')
+        if r['status'] == 'error':
+            say(f"  track {r['track']}: failed: {r['message']}")
+            continue
+        flags = '' if r['status'] == 'ok' else f" [{r['flags']}]"
+        say(f"  track {r['track']} at {r['speed_mps']:g} m/s: q_y = {r['q_y']:.3f} +- "
+            f"{r['se_q_y']:.3f} (true {truth.get('q_y')}), q_theta = {r['q_theta']:.1f} +- "
+            f"{r['se_q_theta']:.1f} (true {truth.get('q_theta')}), Xi(upsilon) = "
+            f"{r['xi_upsilon_deg']:.2f} deg{flags}")
+    say(f'results store: {store_path}')
+    if args.json:
+        emit({'session': session.name, 'trials': trials, 'fits': fits}, as_json=True, text='')
+    return 0

@@ -1,0 +1,198 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Figures of the thesis from results (matplotlib imported lazily; none of this is core).
+
+Each ``plot_*`` draws on `ax` (a new figure when None) and returns the axes; the data come
+from the results store rows (dicts) or from core objects. Degrees appear here only.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    'plot_gains',
+    'plot_prediction',
+    'plot_residual_psd',
+    'plot_weights_vs_speed',
+    'plot_xi_vs_delay',
+]
+
+
+def _axes(ax: Any = None) -> Any:
+    if ax is not None:
+        return ax
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    return plt.figure(figsize=(6.4, 4.2)).add_subplot(111)
+
+
+def _group(rows: Iterable[dict[str, Any]], key: str, x: str, y: str,
+           ) -> dict[Any, dict[float, list[float]]]:
+    out: dict[Any, dict[float, list[float]]] = defaultdict(lambda: defaultdict(list))
+    for r in rows:
+        if r.get(y) is not None and r.get(x) is not None:
+            out[r.get(key)][float(r[x])].append(float(r[y]))
+    return out
+
+
+def plot_weights_vs_speed(rows: Sequence[dict[str, Any]], weight: str, *, by: str = 'width_m',
+                          ax: Any = None) -> Any:
+    """Mean +- std of an identified weight vs speed, one line per `by` (Figs 5.22-5.26).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Store rows of one model and delay.
+    weight : str
+        ``'q_y'`` or ``'q_theta'`` (or an NMS parameter).
+    by : str, optional
+        Column that separates the lines (``width_m``, ``subject``).
+    ax : matplotlib Axes, optional
+        Where to draw.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    ax = _axes(ax)
+    for label, by_speed in sorted(_group(rows, by, 'speed_mps', weight).items(),
+                                  key=lambda kv: str(kv[0])):
+        u = np.array(sorted(by_speed))
+        m = np.array([np.mean(by_speed[s]) for s in u])
+        sd = np.array([np.std(by_speed[s]) for s in u])
+        ax.errorbar(u, m, yerr=sd, marker='o', capsize=3, label=f'{by} = {label}')
+    ax.set_xlabel('speed U (m/s)')
+    ax.set_ylabel(f"mean identified {weight}")
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def plot_xi_vs_delay(rows: Sequence[dict[str, Any]], *, ax: Any = None) -> Any:
+    """Mean prediction error Xi(upsilon) vs delay tau', one line per speed (Figs 5.2-5.5).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Store rows of one model (a delay sweep).
+    ax : matplotlib Axes, optional
+        Where to draw.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    ax = _axes(ax)
+    for speed, by_delay in sorted(_group(rows, 'speed_mps', 'delay_s',
+                                         'xi_upsilon_deg').items()):
+        d = np.array(sorted(by_delay))
+        ax.plot(d, [np.mean(by_delay[v]) for v in d], marker='o', label=f'U = {speed:g} m/s')
+    ax.set_xlabel("delay tau' (s)")
+    ax.set_ylabel('mean Xi(upsilon) (deg)')
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def plot_prediction(distance_m: np.ndarray, steer_rad: np.ndarray, predicted_rad: np.ndarray,
+                    *, label: str = "model delta'", ax: Any = None) -> Any:
+    """Measured delta and predicted delta' against distance (Figs 5.7-5.12, upper).
+
+    Parameters
+    ----------
+    distance_m : (n,) ndarray
+        Track distance of each sample [m].
+    steer_rad, predicted_rad : (n,) ndarray
+        delta and delta' [rad] (NaN where there is no prediction).
+    label : str, optional
+        Legend of the prediction.
+    ax : matplotlib Axes, optional
+        Where to draw.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    ax = _axes(ax)
+    ax.plot(distance_m, np.rad2deg(steer_rad), 'k', lw=1.2, label='driver delta')
+    ax.plot(distance_m, np.rad2deg(predicted_rad), lw=1.0, label=label)
+    ax.set_xlabel('track distance S (m)')
+    ax.set_ylabel('steer angle (deg)')
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def plot_residual_psd(upsilon_rad: np.ndarray, sample_period_s: float, ar: Sequence[float],
+                      ma: Sequence[float], *, ax: Any = None) -> Any:
+    """PSD of the prediction error and the fitted noise model (Figs 4.13, 5.7-5.12, lower).
+
+    Parameters
+    ----------
+    upsilon_rad : (n,) ndarray
+        Prediction error [rad].
+    sample_period_s : float
+        T [s].
+    ar, ma : sequence of float
+        Noise model ``H' = C/A`` coefficients (``1 + c_1 q^-1 ...``).
+    ax : matplotlib Axes, optional
+        Where to draw.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    from scipy import signal
+
+    ax = _axes(ax)
+    ups = np.rad2deg(np.asarray(upsilon_rad))
+    f, pxx = signal.welch(ups, fs=1.0 / sample_period_s, nperseg=min(256, ups.size))
+    ax.semilogx(f[1:], 10 * np.log10(pxx[1:]), 'x', ms=4, label='PSD of upsilon')
+    a = np.r_[1.0, np.asarray(ar, dtype=float)] if len(ar) and ar[0] != 1.0 else \
+        np.asarray(ar if len(ar) else [1.0], dtype=float)
+    c = np.r_[1.0, np.asarray(ma, dtype=float)] if len(ma) and ma[0] != 1.0 else \
+        np.asarray(ma if len(ma) else [1.0], dtype=float)
+    w, h = signal.freqz(c, a, worN=f[1:], fs=1.0 / sample_period_s)
+    e = signal.lfilter(a, c, ups)
+    sigma2 = float(np.var(e[min(40, e.size // 4):]))
+    ax.semilogx(w, 10 * np.log10(2.0 * sample_period_s * sigma2 * np.abs(h) ** 2),
+                label="noise model H'")
+    ax.set_xlabel('frequency (Hz)')
+    ax.set_ylabel('PSD (dB, 1 = deg^2/Hz)')
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def plot_gains(preview_times_s: np.ndarray, preview_gains: Sequence[np.ndarray],
+               labels: Sequence[str], *, ax: Any = None) -> Any:
+    """Preview gains of identified controllers vs preview time (Figs 5.16, 5.17, 5.19).
+
+    Parameters
+    ----------
+    preview_times_s : (n_p + 1,) ndarray
+        i T.
+    preview_gains : sequence of (n_p + 1,) ndarray
+        One gain vector per controller [rad/m].
+    labels : sequence of str
+        Legend entries.
+    ax : matplotlib Axes, optional
+        Where to draw.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    ax = _axes(ax)
+    for k, lab in zip(preview_gains, labels, strict=True):
+        ax.plot(preview_times_s, k, label=lab)
+    ax.set_xlabel('preview time (s)')
+    ax.set_ylabel('k_p (rad/m)')
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    return ax
