@@ -53,7 +53,7 @@ $(VENV)/.stamp-package: $(VENV)/.stamp-msgs $(PKG_SRC)
 
 test: setup
 	@mkdir -p $(ROS_LOG_DIR)
-	$(PY) -m pytest test
+	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( RANDOM % 101 + 1 ))} DRIVER_SIM_RUN_SLOW=1 $(PY) -m pytest test
 
 lint: setup
 	$(VENV)/bin/ruff check driver_sim test bench

@@ -31,6 +31,14 @@ def _axes(ax: Any = None) -> Any:
     return plt.figure(figsize=(6.4, 4.2)).add_subplot(111)
 
 
+def _finish(ax: Any, xlabel: str, ylabel: str) -> Any:
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
 def _group(rows: Iterable[dict[str, Any]], key: str, x: str, y: str,
            ) -> dict[Any, dict[float, list[float]]]:
     out: dict[Any, dict[float, list[float]]] = defaultdict(lambda: defaultdict(list))
@@ -66,11 +74,7 @@ def plot_weights_vs_speed(rows: Sequence[dict[str, Any]], weight: str, *, by: st
         m = np.array([np.mean(by_speed[s]) for s in u])
         sd = np.array([np.std(by_speed[s]) for s in u])
         ax.errorbar(u, m, yerr=sd, marker='o', capsize=3, label=f'{by} = {label}')
-    ax.set_xlabel('speed U (m/s)')
-    ax.set_ylabel(f"mean identified {weight}")
-    ax.legend(fontsize=8)
-    ax.grid(True, alpha=0.3)
-    return ax
+    return _finish(ax, 'speed U (m/s)', f"mean identified {weight}")
 
 
 def plot_xi_vs_delay(rows: Sequence[dict[str, Any]], *, ax: Any = None) -> Any:
@@ -92,11 +96,7 @@ def plot_xi_vs_delay(rows: Sequence[dict[str, Any]], *, ax: Any = None) -> Any:
                                          'xi_upsilon_deg').items()):
         d = np.array(sorted(by_delay))
         ax.plot(d, [np.mean(by_delay[v]) for v in d], marker='o', label=f'U = {speed:g} m/s')
-    ax.set_xlabel("delay tau' (s)")
-    ax.set_ylabel('mean Xi(upsilon) (deg)')
-    ax.legend(fontsize=8)
-    ax.grid(True, alpha=0.3)
-    return ax
+    return _finish(ax, "delay tau' (s)", 'mean Xi(upsilon) (deg)')
 
 
 def plot_prediction(distance_m: np.ndarray, steer_rad: np.ndarray, predicted_rad: np.ndarray,
@@ -121,11 +121,7 @@ def plot_prediction(distance_m: np.ndarray, steer_rad: np.ndarray, predicted_rad
     ax = _axes(ax)
     ax.plot(distance_m, np.rad2deg(steer_rad), 'k', lw=1.2, label='driver delta')
     ax.plot(distance_m, np.rad2deg(predicted_rad), lw=1.0, label=label)
-    ax.set_xlabel('track distance S (m)')
-    ax.set_ylabel('steer angle (deg)')
-    ax.legend(fontsize=8)
-    ax.grid(True, alpha=0.3)
-    return ax
+    return _finish(ax, 'track distance S (m)', 'steer angle (deg)')
 
 
 def plot_residual_psd(upsilon_rad: np.ndarray, sample_period_s: float, ar: Sequence[float],
@@ -162,11 +158,7 @@ def plot_residual_psd(upsilon_rad: np.ndarray, sample_period_s: float, ar: Seque
     sigma2 = float(np.var(e[min(40, e.size // 4):]))
     ax.semilogx(w, 10 * np.log10(2.0 * sample_period_s * sigma2 * np.abs(h) ** 2),
                 label="noise model H'")
-    ax.set_xlabel('frequency (Hz)')
-    ax.set_ylabel('PSD (dB, 1 = deg^2/Hz)')
-    ax.legend(fontsize=8)
-    ax.grid(True, alpha=0.3)
-    return ax
+    return _finish(ax, 'frequency (Hz)', 'PSD (dB, 1 = deg^2/Hz)')
 
 
 def plot_gains(preview_times_s: np.ndarray, preview_gains: Sequence[np.ndarray],
@@ -191,8 +183,4 @@ def plot_gains(preview_times_s: np.ndarray, preview_gains: Sequence[np.ndarray],
     ax = _axes(ax)
     for k, lab in zip(preview_gains, labels, strict=True):
         ax.plot(preview_times_s, k, label=lab)
-    ax.set_xlabel('preview time (s)')
-    ax.set_ylabel('k_p (rad/m)')
-    ax.legend(fontsize=8)
-    ax.grid(True, alpha=0.3)
-    return ax
+    return _finish(ax, 'preview time (s)', 'k_p (rad/m)')

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""STYLE R9: every public name of driver_sim.core has a numpydoc docstring.
+"""STYLE R9: every public name of driver_sim.core and .identification has numpydoc.
 
 Checked with inspect only: a docstring, a ``Parameters`` section when a function takes
 parameters (``Parameters`` or ``Attributes`` for a class whose constructor does) and a
@@ -18,9 +18,11 @@ import types
 import pytest
 
 import driver_sim.core
+import driver_sim.identification
 
-MODULES = sorted(f'driver_sim.core.{m.name}'
-                 for m in pkgutil.iter_modules(driver_sim.core.__path__))
+MODULES = sorted(f'{pkg.__name__}.{m.name}'
+                 for pkg in (driver_sim.core, driver_sim.identification)
+                 for m in pkgutil.iter_modules(pkg.__path__))
 
 
 def _public_objects():
@@ -89,7 +91,7 @@ def _problems(obj) -> list[str]:
 
 
 @pytest.mark.parametrize('obj', list(_public_objects()))
-def test_public_core_names_have_numpydoc_docstrings(obj):
+def test_public_names_have_numpydoc_docstrings(obj):
     assert _problems(obj) == []
 
 

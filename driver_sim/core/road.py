@@ -126,6 +126,11 @@ class Road:
         k = self.curvature_1pm[seg]
         return np.where((s < self.s_m[0]) | (s > self.s_m[-1]), 0.0, k)
 
+    def _index(self, s: float) -> int:
+        """Segment of a scalar distance (clamped to the first and last segments)."""
+        s_list = self._lists[0]
+        return min(max(bisect.bisect_right(s_list, s) - 1, 0), len(s_list) - 2)
+
     def local(self, s_m: float) -> tuple[float, float, float]:
         """Heading, curvature and width at one distance, without numpy (500 Hz loops).
 
@@ -141,7 +146,7 @@ class Road:
         """
         s_list, psi, kappa, width = self._lists
         s = float(s_m)
-        i = min(max(bisect.bisect_right(s_list, s) - 1, 0), len(s_list) - 2)
+        i = self._index(s)
         if s > s_list[-1]:
             return psi[-1], 0.0, width[i]
         if s < s_list[0]:
@@ -163,11 +168,10 @@ class Road:
         """
         s_list, psi, kappa, _ = self._lists
         s = float(s_m)
-        n = len(s_list)
         if s > s_list[-1]:
-            i, k, ds = n - 1, 0.0, s - s_list[-1]
+            i, k, ds = len(s_list) - 1, 0.0, s - s_list[-1]
         else:
-            i = min(max(bisect.bisect_right(s_list, s) - 1, 0), n - 2)
+            i = self._index(s)
             k = kappa[i] if s >= s_list[0] else 0.0
             ds = s - s_list[i]
         half = 0.5 * k * ds

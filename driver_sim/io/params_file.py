@@ -14,7 +14,7 @@ keys and wrongly typed values are errors that name the file, the key and the fix
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -131,6 +131,19 @@ def _check_type(key: str, value: Any, kind: type, source: str) -> Any:
     return value
 
 
+def _check_keys(mapping: Mapping[str, Any], valid: Iterable[str], required: Iterable[str],
+                ignore: Iterable[str], source: str, hint: str) -> None:
+    """ConfigError on unknown keys (listing the valid ones) or missing required keys."""
+    valid = list(valid)
+    unknown = sorted(set(mapping) - set(valid) - set(ignore))
+    if unknown:
+        raise ConfigError(f'{source}: unknown key(s) {", ".join(unknown)}; valid keys: '
+                          f'{", ".join(valid)}')
+    missing = [k for k in required if k not in mapping]
+    if missing:
+        raise ConfigError(f'{source}: missing key(s) {", ".join(missing)}; {hint}')
+
+
 def dataclass_from_mapping(cls: type[T], mapping: Mapping[str, Any], *, source: str,
                            required: tuple[str, ...] = (),
                            ignore: tuple[str, ...] = ()) -> T:
@@ -161,14 +174,8 @@ def dataclass_from_mapping(cls: type[T], mapping: Mapping[str, Any], *, source: 
     """
     fields = {f.name: f for f in dataclasses.fields(cls)  # type: ignore[arg-type]
               if f.init}
-    unknown = sorted(set(mapping) - set(fields) - set(ignore))
-    if unknown:
-        raise ConfigError(f'{source}: unknown key(s) {", ".join(unknown)}; valid keys: '
-                          f'{", ".join(fields)}')
-    missing = [k for k in required if k not in mapping]
-    if missing:
-        raise ConfigError(f'{source}: missing key(s) {", ".join(missing)}; add them '
-                          f'(units are in the names)')
+    _check_keys(mapping, fields, required, ignore, source,
+                'add them (units are in the names)')
     kwargs = {}
     for key, value in mapping.items():
         if key in ignore:
@@ -242,14 +249,8 @@ def virtual_driver_from_mapping(mapping: Mapping[str, Any], *, source: str,
     extra : dict
         ``seed`` (int) and ``design_speed_mps`` (float, 0 = use the trial speed).
     """
-    unknown = sorted(set(mapping) - set(DRIVER_KEYS) - set(ignore))
-    if unknown:
-        raise ConfigError(f'{source}: unknown key(s) {", ".join(unknown)}; valid keys: '
-                          f'{", ".join(DRIVER_KEYS)}')
-    missing = [k for k in _DRIVER_REQUIRED if k not in mapping]
-    if missing:
-        raise ConfigError(f'{source}: missing key(s) {", ".join(missing)}; a driver needs '
-                          'model, q_y [1/m^2] and q_theta [1/rad^2]')
+    _check_keys(mapping, DRIVER_KEYS, _DRIVER_REQUIRED, ignore, source,
+                'a driver needs model, q_y [1/m^2] and q_theta [1/rad^2]')
     m = {k: _check_type(k, v, DRIVER_KEYS[k], source) for k, v in mapping.items()
          if k in DRIVER_KEYS}
     driver_keys = ('model', 'q_y', 'q_theta', 'preview_time_s', 'sample_period_s',

@@ -1,10 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Test set-up for driver_sim.identification.
 
-* One BLAS thread (as ``test/core/conftest.py``): the fits solve thousands of tiny
-  problems, where a threaded BLAS on a loaded 2-core machine is many times slower.
-* Tests marked ``slow`` (the 50-trial Table 4.2 acceptance runs, a few minutes) are
-  skipped unless selected with ``-m slow`` or ``DRIVER_SIM_RUN_SLOW=1``.
+Tests marked ``slow`` (the 50-trial Table 4.2 acceptance runs, a few minutes) are skipped
+unless selected with ``-m slow`` or ``DRIVER_SIM_RUN_SLOW=1`` (``make test`` sets it).
 """
 
 from __future__ import annotations
@@ -12,9 +10,6 @@ from __future__ import annotations
 import os
 
 import pytest
-
-for _name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
-    os.environ.setdefault(_name, '1')
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

@@ -24,7 +24,7 @@ from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.noise import NoiseParams
 from driver_sim.core.road_generators import RandomRoadParams, random_road
 from driver_sim.identification import fit_driver_model, from_simulation
-from driver_sim.io.bag import BagWriter, TOPIC_TYPES
+from driver_sim.io.bag import TOPIC_TYPES, BagWriter
 from driver_sim.io.results_store import ResultsStore
 from driver_sim.io.simulation_file import write_simulation_bag
 from driver_sim.io.trial_data import load_trial
@@ -192,3 +192,24 @@ def test_identify_cli_and_csv_export(bags, tmp_path, capsys):
         assert col in header
     with sqlite3.connect(store) as db:                   # a real database, documented schema
         assert db.execute('SELECT count(*) FROM fits').fetchone()[0] == 4
+
+
+def test_report_writes_the_chapter_5_figures_and_an_index(bags, tmp_path):
+    pytest.importorskip('matplotlib')
+    from driver_sim.offline.report import write_report
+
+    _, good = bags
+    store = ResultsStore(tmp_path / 'r.sqlite')
+    run_batch(make_jobs(good, ['G_I'], [0.1, 0.2, 0.3], sweep=True), store, workers=2)
+    store.add([{'job_key': 'broken', 'bag_path': '/nowhere', 'model': 'G_I',
+                'status': 'error', 'message': 'BagFormatError: /nowhere is not a bag'}])
+    store.close()
+    index = write_report(tmp_path / 'r.sqlite', tmp_path / 'report', max_time_histories=1)
+    text = index.read_text()
+    pngs = sorted(p.name for p in (tmp_path / 'report').glob('*.png'))
+    for stem in ('weights_G_I_q_y_by_width_m', 'xi_vs_delay_G_I', 'history_G_I_20mps',
+                 'psd_G_I_20mps', 'controllers_20mps'):
+        assert any(p.startswith(stem) for p in pngs), stem
+    assert all((tmp_path / 'report' / p).stat().st_size > 5000 for p in pngs)
+    assert all(p in text for p in pngs)
+    assert '/nowhere is not a bag' in text                     # failed jobs are listed

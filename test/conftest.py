@@ -1,0 +1,21 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Test set-up shared by every test (runs before numpy or rclpy are imported).
+
+* One BLAS thread: the core and the fits work on small matrices, where a threaded BLAS
+  only adds overhead, and on a loaded 2-core machine oversubscription makes a dense
+  85-state DARE ten times slower (has an effect only before numpy is imported).
+* Nothing may leave this machine: localhost-only DDS discovery, a ROS_DOMAIN_ID of this
+  run (node tests pick their own per test), and ROS logs in a temporary directory.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import tempfile
+
+for _name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
+    os.environ.setdefault(_name, '1')
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
+os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='driver_sim_ros_log_'))
