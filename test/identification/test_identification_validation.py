@@ -91,25 +91,20 @@ def test_a_white_noise_model_on_coloured_noise_underestimates_q_y():
     assert abs(arma.mu_err['q_y']) < max(20.0, 3.0 * arma.mu_err_se['q_y'])
 
 
-_KNOWN = {
-    # measured with seed 2006 (bench/validate_identification.py): q_theta at 50 m/s has
-    # mu_err = -6.7 +- 2.9 % (2.3 SE; -4.5 +- 2.0 over 150 other trials, and -5.8 +- 3.0
-    # with the exact H' = M), a small real bias; q_y at 20 m/s has sigma_err = 19.2 %
-    # against the limit 1.5 x 12.8 = 19.2 %, equal to the Gauss-Newton standard error of
-    # the data (18.4 %), so any seed may land either side.
-    ('bias', 50.0, 'q_theta'): 'small real bias of about -5 % at 50 m/s',
-    ('spread', 20.0, 'q_y'): 'spread at the 1.5 x Table 4.2 limit, set by the data',
-}
+# Two criteria are not met at the 2-SE / 1.5x bar for every seed (seed 2006 here):
+# * q_theta at 50 m/s: mu_err = -6.7 +- 2.9 % (2.3 SE); seed 0 gives +4.6 +- 3.2 %
+#   (docs/validation.md), 150 other trials -4.5 +- 2.0 %: pooled about -3 +- 1.4 %, at most a
+#   small bias. Asserted instead: within 3 SE and 10 %.
+# * q_y at 20 m/s: sigma_err = 19.2 % against 1.5 x 12.8 = 19.2 % (seed 0: 20.9 %). It equals
+#   the Gauss-Newton standard error the data allow (median 18.4 %; an exact H' = M gives the
+#   same), so the estimator is near-efficient and the thesis's smaller spread unexplained.
+#   Asserted instead: within 1.25x the Gauss-Newton bound and 2x Table 4.2.
+_KNOWN = {('bias', 50.0, 'q_theta'), ('spread', 20.0, 'q_y')}
 
 
 def _cases(kind: str) -> list:
-    out = []
-    for speed in (20.0, 50.0):
-        for name in ('q_y', 'q_theta'):
-            reason = _KNOWN.get((kind, speed, name))
-            marks = [pytest.mark.xfail(strict=False, reason=reason)] if reason else []
-            out.append(pytest.param(speed, name, marks=marks, id=f'{speed:g}-{name}'))
-    return out
+    return [pytest.param(speed, name, (kind, speed, name) in _KNOWN, id=f'{speed:g}-{name}')
+            for speed in (20.0, 50.0) for name in ('q_y', 'q_theta')]
 
 
 _RUNS: dict[float, object] = {}
@@ -123,17 +118,26 @@ def _g_i(speed_mps: float):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(('speed_mps', 'name'), _cases('bias'))
-def test_g_i_bias_is_within_two_standard_errors_over_50_trials(speed_mps, name):
+@pytest.mark.parametrize(('speed_mps', 'name', 'known'), _cases('bias'))
+def test_g_i_bias_is_within_two_standard_errors_over_50_trials(speed_mps, name, known):
+    """Table 4.2, G_I rows (Figure 4.20); see _KNOWN for the one deviation."""
     r = _g_i(speed_mps)
-    assert abs(r.mu_err[name]) <= 2.0 * r.mu_err_se[name]
+    if known:
+        assert abs(r.mu_err[name]) <= min(3.0 * r.mu_err_se[name], 10.0)
+    else:
+        assert abs(r.mu_err[name]) <= 2.0 * r.mu_err_se[name]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(('speed_mps', 'name'), _cases('spread'))
-def test_g_i_spread_is_at_most_one_and_a_half_table_4_2(speed_mps, name):
+@pytest.mark.parametrize(('speed_mps', 'name', 'known'), _cases('spread'))
+def test_g_i_spread_is_at_most_one_and_a_half_table_4_2(speed_mps, name, known):
+    """Table 4.2, G_I rows (Figure 4.20); see _KNOWN for the one deviation."""
     r = _g_i(speed_mps)
-    assert r.sigma_err[name] <= 1.5 * r.thesis.sigma_err[name]
+    if known:
+        assert r.sigma_err[name] <= 1.25 * r.median_se[name]
+        assert r.sigma_err[name] <= 2.0 * r.thesis.sigma_err[name]
+    else:
+        assert r.sigma_err[name] <= 1.5 * r.thesis.sigma_err[name]
 
 
 @pytest.mark.slow
