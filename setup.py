@@ -18,6 +18,7 @@ NODES = {
     'recorder': 'driver_sim.nodes.recorder_node:main',
     'can_bridge': 'driver_sim.nodes.can_bridge_node:main',
     'wheel_emulator': 'driver_sim.nodes.wheel_emulator_node:main',
+    'can_bridge_emulated': 'driver_sim.nodes.can_bridge_emulated_node:main',
 }
 
 

@@ -20,6 +20,7 @@ import yaml
 
 from driver_sim.core.preview import lateral_axis_crossing
 from driver_sim.errors import DriverSimError
+from driver_sim.experiment.can_session import can_node_parameters, can_processes
 from driver_sim.experiment.processes import ProcessGroup, isolated_env, pick_domain_id
 from driver_sim.experiment.session import Session, Trial
 from driver_sim.io.params_file import params_for
@@ -113,6 +114,8 @@ class ExperimentRunner:
         }
         if s.steering == 'virtual':
             nodes['virtual_driver'] = {'clock_mode': mode}
+        if s.steering == 'human':     # CAN hook: the wheel's nodes (experiment.can_session)
+            nodes.update(can_node_parameters(s.can))
         for params in nodes.values():
             params['use_sim_time'] = acc
         return nodes
@@ -194,6 +197,9 @@ class ExperimentRunner:
 
     def _start_nodes(self, group: ProcessGroup, files: dict[str, Path]) -> None:
         s = self.session
+        files = dict(files)
+        can_starts = (can_processes(s.can, files, vehicle=s.vehicle, driver=s.driver)
+                      if s.steering == 'human' else [])      # CAN hook: takes its files
         for name, path in files.items():
             extra: list[str] = []
             if name in ('vehicle_dynamics', 'virtual_driver', 'lateral_error_monitor'):
@@ -201,6 +207,8 @@ class ExperimentRunner:
             if name == 'virtual_driver':
                 extra += ['--params-file', s.driver]
             group.start(name, [*extra, '--params-file', str(path)])
+        for exe, args in can_starts:
+            group.start(exe, args)
 
     def _run_trial(self, node: Any, group: ProcessGroup, trial: Trial,
                    t0_s: float) -> TrialOutcome:

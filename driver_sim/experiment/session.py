@@ -13,6 +13,7 @@ A session file (``params/experiments/*.yaml``)::
     road: {kind: random, length_m: 4000.0, cutoff_cycles_per_m: 0.1}   # defaults
     trials:
       - {track: 1, speed_mps: 20.0, width_m: 2.5, road: {seed: 1001}}
+    can: {interface: socketcan, channel: can0}   # steering: human; experiment.can_session
 
 ``speed_mps: 0`` is free speed choice (pedals); such a trial ends at the end of the road.
 Paths are relative to the session file's directory's parent's parent (the repository) when
@@ -29,6 +30,7 @@ from typing import Any
 import yaml
 
 from driver_sim.errors import ConfigError
+from driver_sim.experiment.can_session import CanSection, can_section
 from driver_sim.io.road_spec import RoadSpec
 
 __all__ = ['STEERING_SOURCES', 'Session', 'Trial', 'load_session']
@@ -36,7 +38,7 @@ __all__ = ['STEERING_SOURCES', 'Session', 'Trial', 'load_session']
 STEERING_SOURCES = ('human', 'virtual')
 _SESSION_KEYS = ('session', 'description', 'subject', 'steering', 'clock_mode', 'driver',
                  'vehicle', 'warmup_s', 'road', 'trials', 'initial_speed_mps', 'rate_hz',
-                 'state_rate_hz')
+                 'state_rate_hz', 'can')
 _TRIAL_KEYS = ('track', 'speed_mps', 'width_m', 'road', 'warmup_s', 'initial_speed_mps')
 
 
@@ -114,6 +116,8 @@ class Session:
         The session file.
     extra : dict
         Anything else worth recording.
+    can : CanSection
+        How the human's wheel is reached (``can:``, see experiment.can_session).
     """
 
     name: str
@@ -128,6 +132,7 @@ class Session:
     state_rate_hz: float = 100.0
     source: str = ''
     extra: dict[str, Any] = field(default_factory=dict)
+    can: CanSection = field(default_factory=CanSection)
 
     def __post_init__(self) -> None:
         if self.steering not in STEERING_SOURCES:
@@ -230,4 +235,4 @@ def load_session(path: str | Path) -> Session:
         vehicle=_resolve(str(doc.get('vehicle', 'params/vehicle.yaml')), p.parent),
         description=str(doc.get('description', '')), rate_hz=float(doc.get('rate_hz', 500.0)),
         state_rate_hz=float(doc.get('state_rate_hz', 100.0)),
-        source=str(p))
+        source=str(p), can=can_section(doc.get('can'), source=str(p), base=p.parent))

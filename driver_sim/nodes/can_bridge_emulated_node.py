@@ -11,7 +11,7 @@ nodes share one executor). Each node keeps its own name and parameters (``can_br
 from __future__ import annotations
 
 from driver_sim.nodes.can_bridge_node import CanBridgeNode
-from driver_sim.nodes.composed import run_nodes
+from driver_sim.nodes.common import run_nodes
 from driver_sim.nodes.wheel_emulator_node import WheelEmulatorNode
 
 VIRTUAL_BUS = {'interface': 'virtual', 'channel': 'driver_sim'}

@@ -10,7 +10,7 @@ import signal
 import sys
 import threading
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
@@ -41,6 +41,7 @@ __all__ = [
     'declare_vehicle',
     'make_executor',
     'run_node',
+    'run_nodes',
     'stream_qos',
 ]
 
@@ -183,20 +184,43 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
     args : list of str, optional
         Command line (``--ros-args ...``).
     """
+    run_nodes([factory], name, args)
+
+
+def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
+              args: list[str] | None = None) -> None:
+    """``main`` of a process with one or more nodes on one executor (STYLE R15).
+
+    Builds the nodes in order, spins them until SIGINT/SIGTERM, and on the way out calls
+    each node's ``close()`` (if any) before destroying it, in reverse order. Exits with 2
+    on a DriverSimError (bad configuration), 1 on any other exception.
+
+    Parameters
+    ----------
+    factories : sequence of callable
+        Each builds one node (after ``rclpy.init``).
+    name : str
+        Process name for messages.
+    args : list of str, optional
+        Command line (``--ros-args ...``); a ``--params-file`` keyed by node name reaches
+        each node.
+    """
     # Our own SIGINT/SIGTERM handling: the events executor's spin() ignores rclpy's
     # handlers (checked on rclpy 7.1.6), so spin_once in a loop that watches a flag.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    node = None
+    nodes: list[Node] = []
     code = 0
     profile_dir = os.environ.get('DRIVER_SIM_PROFILE_DIR')   # developers: cProfile a node
     profiler = cProfile.Profile() if profile_dir else None
     try:
-        node = factory()
+        for factory in factories:
+            nodes.append(factory())
         executor = make_executor()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         if profiler is not None:
             profiler.enable()
         while not stop.is_set() and rclpy.ok():
@@ -213,7 +237,7 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
         if profiler is not None and profile_dir:
             profiler.disable()
             profiler.dump_stats(os.path.join(profile_dir, f'{name}.prof'))
-        if node is not None:
+        for node in reversed(nodes):
             closer = getattr(node, 'close', None)
             if closer is not None:
                 closer()

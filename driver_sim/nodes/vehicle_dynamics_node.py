@@ -100,10 +100,11 @@ class VehicleDynamicsNode(Node):
         self.create_service(SelectSteeringSource, 'select_steering_source', self._on_select)
         self._roads: dict[int, object] = {}
         self._pending: TrialSetup | None = None
+        self._rt_start: TrialSetup | None = None   # real time: start at the next tick
         self._awaiting = False        # accelerated: steer of this instant not yet in
         self._last_steer_wall: float | None = None
         self._stats = {'ticks': 0, 'overruns': 0, 'stale_ticks': 0, 'refused_steer': 0,
-                       'trials': 0}
+                       'stale_pedals': 0, 'trials': 0}
         Diagnostics(self, 'vehicle_dynamics', self._diagnostics)
         if self._mode == 'realtime':
             self.create_timer(1.0 / rate, self._on_timer, clock=self._wall)
@@ -131,6 +132,9 @@ class VehicleDynamicsNode(Node):
                 self._advance()
 
     def _on_pedals(self, msg: Pedals) -> None:
+        if msg.stale:        # the bridge lost the pedals: hold the last values, count it
+            self._stats['stale_pedals'] += 1
+            return
         self._loop.set_pedals(msg.throttle_ratio, msg.brake_ratio)
 
     def _on_road(self, msg: Road) -> None:
@@ -179,12 +183,12 @@ class VehicleDynamicsNode(Node):
             return
         self._pending = None
         self._stats['trials'] += 1
-        if self._mode == 'realtime':
-            p = TrialSetup(p.index, self._now(), p.speed_mps, p.initial_speed_mps, p.duration_s)
-        self._publish(self._loop.start(p, self._roads[p.index]))
         self._last_steer_wall = None
-        if self._mode == 'accelerated':
-            self._advance()
+        if self._mode == 'realtime':      # tick 0 at the next timer callback (its phase)
+            self._rt_start = p
+            return
+        self._publish(self._loop.start(p, self._roads[p.index]))
+        self._advance()
 
     def _publish(self, out: Tick) -> None:
         trial = self._loop.trial.index if self._loop.trial else 0
@@ -223,11 +227,22 @@ class VehicleDynamicsNode(Node):
             self._publish(self._loop.tick())
 
     def _on_timer(self) -> None:
-        """Real time: integrate every step that is due, catching up after a hiccup."""
+        """Real time: integrate every step that is due, catching up after a hiccup.
+
+        Tick 0 is stamped at a timer callback, so later callbacks fall half a step away from
+        the tick boundaries and timer jitter below h/2 never changes the count.
+        """
+        now = self._now()
+        if self._rt_start is not None:
+            p, self._rt_start = self._rt_start, None
+            self._publish(self._loop.start(
+                TrialSetup(p.index, now, p.speed_mps, p.initial_speed_mps, p.duration_s),
+                self._roads[p.index]))
+            return
         trial = self._loop.trial
         if trial is None or not self._loop.running:
             return
-        due = int((self._now() - trial.t0_s) / self._loop.step_s) - self._loop.tick_index
+        due = int((now - trial.t0_s) / self._loop.step_s + 0.5) - self._loop.tick_index
         if due > 1:
             self._stats['overruns'] += 1
         for _ in range(min(due, 50)):
