@@ -3,8 +3,9 @@
 
 Topics (relative): sub ``steer_cmd`` (SteerCommand; only the active source is accepted,
 others are refused and counted), ``pedals``, ``road`` and ``trial`` (latched), ``step_ack``;
-pub ``vehicle_state`` (every tick), ``vehicle_state_sampled`` (driver instants),
-``vehicle_pose`` (50 Hz), ``torque_demand`` (every tick), ``/clock`` (accelerated),
+pub ``vehicle_state`` (every ``state_every_ticks`` ticks and at every driver instant),
+``vehicle_state_sampled`` (driver instants), ``vehicle_pose`` (``pose_rate_hz``),
+``torque_demand`` (with the states, when ``publish_torque``), ``/clock`` (accelerated),
 ``/diagnostics``. Service ``select_steering_source``.
 
 ``clock_mode: realtime`` integrates on a wall-clock timer and never waits (a human drives);
