@@ -106,7 +106,10 @@ def main() -> None:
         'states_received': int(ticks.size),
         'lost_ticks': int(ticks[-1] - ticks[0] + 1 - ticks.size) if ticks.size else None,
         'achieved_hz': round(float((ticks.size - 1) / (t[-1] - t[0])), 2),
-        'period_error': _stats_us(err), 'on_time_fraction_0p5ms': round(float(
+        'period_error': _stats_us(err),
+        'largest_gap_at_s': round(float(t[int(np.argmax(dt))] - t[0]), 3) if dt.size else None,
+        'gaps_over_10ms': int(np.sum(dt > 0.010)),
+        'on_time_fraction_0p5ms': round(float(
             np.mean(err < 0.5e-3)), 4),
         'vehicle_overruns': int(diag.get('overruns', -1)),
         'vehicle_ticks': int(diag.get('ticks', -1)),

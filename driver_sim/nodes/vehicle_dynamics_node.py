@@ -16,6 +16,8 @@ machine allows, so the same seed gives the same data.
 
 from __future__ import annotations
 
+import math
+
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock as WallClock
 from rclpy.node import Node
@@ -80,6 +82,9 @@ class VehicleDynamicsNode(Node):
             self, 'state_every_ticks', 1, 'publish vehicle_state every N integration steps '
             '(1 = every step; driver instants are always published)', low=1, high=1000)
         self._auto = declare(self, 'auto_start', True, 'start when a road arrives (standalone)')
+        self._tick_on_input = declare(
+            self, 'tick_on_input', True, 'real time, human wheel: run the step a wheel frame '
+            'falls in at once instead of at the next timer tick')
         names = (declare(self, 'lockstep_ready_nodes', '', 'comma-separated'),
                  declare(self, 'lockstep_step_nodes', '', 'comma-separated'))
         self._gate = LockStepGate(*(tuple(n.strip() for n in s.split(',')) for s in names))
@@ -126,6 +131,9 @@ class VehicleDynamicsNode(Node):
             return
         self._loop.set_steer(msg.steer_wheel_angle_rad, msg.steer_wheel_rate_radps)
         self._last_steer_wall = self._now()
+        if (self._tick_on_input and self._mode == 'realtime'
+                and msg.source == SteerCommand.SOURCE_HUMAN and self._rt_start is None):
+            self._catch_up(self._last_steer_wall, early=True)
         if self._awaiting and self._loop.trial is not None:
             expected = self._loop.trial.t0_s + self._loop.tick_index * self._loop.step_s
             if abs(convert.seconds(msg.header.stamp) - expected) < 1e-6:
@@ -240,11 +248,21 @@ class VehicleDynamicsNode(Node):
                 TrialSetup(p.index, now, p.speed_mps, p.initial_speed_mps, p.duration_s),
                 self._roads[p.index]))
             return
+        self._catch_up(now, early=False)
+
+    def _catch_up(self, now: float, *, early: bool) -> None:
+        """Integrate the steps due by `now` (`early`: also the one `now` falls in).
+
+        A wheel frame arriving between two steps runs the step it falls in at once
+        (``tick_on_input``), so a human's input reaches the published state without waiting
+        up to one step for the timer; the timer still runs the steps nobody triggered.
+        """
         trial = self._loop.trial
         if trial is None or not self._loop.running:
             return
-        due = int((now - trial.t0_s) / self._loop.step_s + 0.5) - self._loop.tick_index
-        if due > 1:
+        n = (now - trial.t0_s) / self._loop.step_s
+        due = (math.ceil(n - 1e-9) if early else int(n + 0.5)) - self._loop.tick_index
+        if due > 1 and not early:
             self._stats['overruns'] += 1
         for _ in range(min(due, 50)):
             if not self._loop.running:
