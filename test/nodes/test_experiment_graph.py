@@ -151,3 +151,38 @@ def test_a_node_that_fails_at_start_fails_the_run_with_its_error(tmp_path):
         runner.run()
     assert runner.processes is not None and runner.processes.nodes
     assert all(n.popen.poll() is not None for n in runner.processes.nodes), 'orphans left'
+
+
+def test_a_node_killed_mid_trial_fails_the_run_and_leaves_no_process(tmp_path):
+    """A crash during a trial (here SIGKILL of the monitor) fails the run with that node's
+    name and exit code, and every other node is stopped."""
+    import os
+    import signal
+    import threading
+    import time
+
+    session = load_session(_session(tmp_path))
+    runner = ExperimentRunner(session, tmp_path / 'out', domain_id=new_domain_id())
+    killed: list[int] = []
+
+    def kill_monitor_when_driving() -> None:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline:
+            group = runner.processes
+            bags = list((tmp_path / 'out').glob('test_graph/trial_*'))
+            if group is not None and bags:
+                for n in group.nodes:
+                    if n.name == 'lateral_error_monitor' and n.popen.poll() is None:
+                        time.sleep(0.5)
+                        os.kill(n.popen.pid, signal.SIGKILL)
+                        killed.append(n.popen.pid)
+                        return
+            time.sleep(0.05)
+
+    t = threading.Thread(target=kill_monitor_when_driving, daemon=True)
+    t.start()
+    with pytest.raises(DriverSimError, match=r'node lateral_error_monitor exited with code -9'):
+        runner.run()
+    t.join(timeout=5)
+    assert killed
+    assert all(n.popen.poll() is not None for n in runner.processes.nodes), 'orphans left'
