@@ -85,6 +85,7 @@ def main() -> None:
         arrivals.clear()
         steer.clear()
         end = time.monotonic() + args.duration_s
+        t_end_wall = time.time() + args.duration_s
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.01)
         group.check()
@@ -96,6 +97,7 @@ def main() -> None:
         group.stop()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+    arrivals = [a for a in arrivals if a[0] <= t_end_wall]     # the measured window only
     t = np.array([a[0] for a in arrivals])
     ticks = np.array([a[1] for a in arrivals])
     dt = np.diff(t)

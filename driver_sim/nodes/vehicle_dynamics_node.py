@@ -253,15 +253,23 @@ class VehicleDynamicsNode(Node):
     def _catch_up(self, now: float, *, early: bool) -> None:
         """Integrate the steps due by `now` (`early`: also the one `now` falls in).
 
-        A wheel frame arriving between two steps runs the step it falls in at once
-        (``tick_on_input``), so a human's input reaches the published state without waiting
-        up to one step for the timer; the timer still runs the steps nobody triggered.
+        With ``tick_on_input`` the human's wheel frames drive the steps: each frame runs the
+        step it falls in at once, so its angle reaches the published state without waiting
+        up to one step for the timer, and while frames flow the timer keeps one step behind
+        so as not to take their steps. When the frames stop, the timer keeps real time.
         """
         trial = self._loop.trial
         if trial is None or not self._loop.running:
             return
         n = (now - trial.t0_s) / self._loop.step_s
-        due = (math.ceil(n - 1e-9) if early else int(n + 0.5)) - self._loop.tick_index
+        flowing = (self._tick_on_input and self._source == SteerCommand.SOURCE_HUMAN
+                   and self._last_steer_wall is not None
+                   and now - self._last_steer_wall < 2.0 * self._loop.step_s)
+        if early:
+            target = math.floor(n) + 1
+        else:
+            target = math.floor(n) - 1 if flowing else int(n + 0.5)
+        due = target - self._loop.tick_index
         if due > 1 and not early:
             self._stats['overruns'] += 1
         for _ in range(min(due, 50)):
