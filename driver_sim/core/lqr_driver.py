@@ -272,6 +272,27 @@ class LqrPreviewDriver(SteeringDriver):
             self._nms_c, self._nms_d = C[0], float(D[0, 0])
         self.reset()
 
+    def retune(self, speed_mps: float, vehicle: VehicleParams = DEFAULT_VEHICLE, *,
+               gains: DriverGains | None = None) -> None:
+        """Design the gains for another speed, keeping the delay line and NMS state.
+
+        Gain scheduling for free-speed trials: the preview keeps its number of points (its
+        spacing follows the speed), so only the gains change.
+
+        Parameters
+        ----------
+        speed_mps : float
+            The new design speed U [m/s].
+        vehicle : VehicleParams, optional
+            The vehicle the driver has learnt.
+        gains : DriverGains, optional
+            Precomputed gains for `speed_mps` (e.g. from a cache).
+        """
+        self.gains = gains if gains is not None else driver_gains(self.params.driver,
+                                                                  speed_mps, vehicle)
+        self._k_fb = self.gains.feedback_gains
+        self._k_p = self.gains.preview_gains
+
     def reset(self) -> None:
         """Forget the delay line, register and NMS state (start of a trial)."""
         self._delay: deque[float] = deque([0.0] * self.params.loop_delay_steps)

@@ -1,0 +1,163 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Closed-loop free-speed drive: the chapter-2 experiment (section 2.1.7) with a virtual driver.
+
+As `closed_loop.simulate_closed_loop`, but the speed is the vehicle's own (eq. B.1 with the
+pedals of `speed_control.FreeSpeedDriver`), the steering gains are scheduled on speed, and
+the preview spacing is ``U_d T`` for the design speed U_d. Each sample k at ``t = k T``: the
+preview (section 3.4.2) and the vehicle's states give the steer, the position along the
+road gives the pedals, and the nonlinear vehicle (RK4, `vehicle_dynamics`) is advanced over
+T with both held. The run ends at the end of the road (as the graph's free-speed trials do)
+or after `max_duration_s`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from driver_sim.core.lqr_driver import VirtualDriverParams
+from driver_sim.core.preview import preview_offsets
+from driver_sim.core.road import Road, project_trajectory
+from driver_sim.core.speed_control import FreeSpeedDriver, SpeedChoiceParams
+from driver_sim.core.vehicle_dynamics import VehicleIntegrator, initial_state
+from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
+from driver_sim.errors import ConfigError
+
+__all__ = ['FreeSpeedResult', 'simulate_free_speed']
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class FreeSpeedResult:
+    """Time series of a free-speed run, one row per driver sample.
+
+    Attributes
+    ----------
+    time_s : (n,) ndarray
+        t = k T [s].
+    x_m, y_m, yaw_rad, lateral_velocity_mps, yaw_rate_radps, speed_mps : (n,) ndarray
+        Vehicle state.
+    steer_wheel_angle_rad : (n,) ndarray
+        delta.
+    throttle_ratio, brake_ratio : (n,) ndarray
+        Pedals, each in [0, 1].
+    design_speed_mps : (n,) ndarray
+        Speed the steering gains were designed for.
+    target_speed_mps : (n,) ndarray
+        The speed-choice target at the vehicle's position.
+    s_m, lateral_error_m, heading_error_rad, lane_width_m : (n,) ndarray
+        Exact perpendicular foot, e_y, heading error and W.
+    sample_period_s : float
+        T.
+    """
+
+    time_s: FloatArray
+    x_m: FloatArray
+    y_m: FloatArray
+    yaw_rad: FloatArray
+    lateral_velocity_mps: FloatArray
+    yaw_rate_radps: FloatArray
+    speed_mps: FloatArray
+    steer_wheel_angle_rad: FloatArray
+    throttle_ratio: FloatArray
+    brake_ratio: FloatArray
+    design_speed_mps: FloatArray
+    target_speed_mps: FloatArray
+    s_m: FloatArray
+    lateral_error_m: FloatArray
+    heading_error_rad: FloatArray
+    lane_width_m: FloatArray
+    sample_period_s: float
+
+
+def simulate_free_speed(road: Road, params: VirtualDriverParams,
+                        speed_choice: SpeedChoiceParams, *, rng: np.random.Generator,
+                        initial_speed_mps: float = 20.0, max_duration_s: float = 3600.0,
+                        vehicle: VehicleParams = DEFAULT_VEHICLE,
+                        substeps: int = 5) -> FreeSpeedResult:
+    """Drive `road` from its start to its end choosing the speed.
+
+    Parameters
+    ----------
+    road : Road
+        The road, e.g. ``road_generators.chapter2_experiment``.
+    params : VirtualDriverParams
+        Steering driver. Models with an NMS are not supported here (their NMS would have to
+        be re-tuned with the gains).
+    speed_choice : SpeedChoiceParams
+        Speed choice and pedal loop.
+    rng : numpy.random.Generator
+        Steering-noise source.
+    initial_speed_mps : float, optional
+        Speed at the start [m/s] (the session's ``initial_speed_mps``).
+    max_duration_s : float, optional
+        Stop after this long even if the road has not ended [s].
+    vehicle : VehicleParams, optional
+        The vehicle driven (and learnt by the driver).
+    substeps : int, optional
+        RK4 steps per driver sample (5: 100 Hz at T = 0.05 s).
+
+    Returns
+    -------
+    FreeSpeedResult
+        The drive.
+
+    Raises
+    ------
+    ConfigError
+        On bad numbers, an NMS model, or a divergent run.
+    """
+    if params.driver.has_nms:
+        raise ConfigError(f'{params.driver.model} has an NMS; free-speed runs support the '
+                          'models without one (G_I-G_IV)')
+    if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
+        raise ConfigError(f'substeps must be an integer >= 1, got {substeps!r}')
+    for name, v in (('initial_speed_mps', initial_speed_mps),
+                    ('max_duration_s', max_duration_s)):
+        if not (np.isfinite(v) and v > 0.0):
+            raise ConfigError(f'{name} must be > 0, got {v!r}')
+    dp = params.driver
+    T, n_p = dp.sample_period_s, dp.preview_points
+    driver = FreeSpeedDriver(params, speed_choice, road, vehicle, rng=rng)
+    plant = VehicleIntegrator(vehicle, T / substeps)
+    x0, y0 = road.position_at(road.s_m[0])
+    state = initial_state(speed_mps=initial_speed_mps, x_m=float(x0), y_m=float(y0),
+                          yaw_rad=float(road.heading_at(road.s_m[0])))
+    n_max = int(np.ceil(max_duration_s / T))
+    rows, cols = [], []
+    s_hint = float(road.s_m[0])
+    end = float(road.s_m[-1]) - 1.0
+    for k in range(n_max):
+        u = float(state[5])
+        u_d = driver.schedule(u)
+        pv = preview_offsets(road, state[0], state[1], state[2], speed_mps=u_d,
+                             sample_period_s=T, preview_points=n_p, s_hint_m=s_hint)
+        if pv.s_p0_m >= end:
+            break
+        s_hint = pv.s_p0_m + u * T
+        step = driver.steer(state[3], state[4], pv.offsets_m)
+        throttle, brake = driver.pedals(u, pv.s_p0_m)
+        rows.append(state[:6].copy())
+        cols.append((step.steer_wheel_angle_rad, throttle, brake, u_d,
+                     driver.profile.target_at(pv.s_p0_m)))
+        for _ in range(substeps):
+            state = plant.step(state, step.held_input_rad, throttle - brake)
+        if not np.all(np.isfinite(state)):
+            raise ConfigError(f'the free-speed run diverged at t={k * T:.2f} s (non-finite '
+                              'state); the closed loop is unstable')
+    if not rows:
+        raise ConfigError('the road ends before the first sample; use a longer road')
+    r, c = np.array(rows), np.array(cols)
+    proj = project_trajectory(road, r[:, 0], r[:, 1], s_start_m=float(road.s_m[0]))
+    heading_err = np.angle(np.exp(1j * (r[:, 2] - proj.road_heading_rad)))
+    return FreeSpeedResult(
+        time_s=np.asarray(T * np.arange(r.shape[0]), dtype=np.float64),
+        x_m=r[:, 0], y_m=r[:, 1], yaw_rad=r[:, 2], lateral_velocity_mps=r[:, 3],
+        yaw_rate_radps=r[:, 4], speed_mps=r[:, 5], steer_wheel_angle_rad=c[:, 0],
+        throttle_ratio=c[:, 1], brake_ratio=c[:, 2], design_speed_mps=c[:, 3],
+        target_speed_mps=c[:, 4], s_m=proj.s_m, lateral_error_m=proj.lateral_error_m,
+        heading_error_rad=np.asarray(heading_err), lane_width_m=road.width_at(proj.s_m),
+        sample_period_s=T)

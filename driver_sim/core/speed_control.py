@@ -1,0 +1,314 @@
+# SPDX-License-Identifier: Apache-2.0
+"""A virtual driver's speed choice and pedal control for free-speed trials (chapter 2).
+
+The thesis identifies how subjects chose their speed (section 2.2) but models no virtual
+speed controller; this one exists so that a free-speed session (the 25-curve experiment of
+section 2.1.7) can be run and checked without a human, like the LQR steering driver:
+
+1. **Allowed speed** along the road from the speed-choice surface of eq. 2.3 at the local
+   curvature and width, ``U_a(S) = min(U_max, a4 + b4 C + c4 W + d4 W C)`` with
+   ``C = |curvature(S)|`` (Table 2.1 by default): on a straight eq. 2.3 gives
+   ``a4 + c4 W``, in a constant-radius part the curve speed ``U_cc`` the subject chose.
+2. **Target profile**: the allowed speed brought forward with a planned deceleration
+   ``a_b``, ``U_t(S) = min over S' >= S of sqrt(U_a(S')^2 + 2 a_b (S' - S))``, so the
+   driver brakes before a curve rather than in it.
+3. **Pedals**: the acceleration that closes the gap to the target ``t_look`` ahead in
+   ``tau``, ``a_d = (U_t(S + U t_look) - U) / tau``, through the inverse of eq. B.1
+   (the driver has learnt the vehicle, as the LQR driver has): ``phi = (M a_d + A C_d U^2 +
+   F_roll) U / P_max`` clipped to [-1, 1]; throttle = max(phi, 0), brake = max(-phi, 0).
+
+The LQR steering gains are designed per speed band (`design_speed_mps`), so the steering
+driver stays matched to the speed the pedals produce. A fixed pair of weights does not suit
+every speed: the typical driver of Table 5.4 ({0.140, 19.4} at 20 m/s, G_I, 0.2 s delay)
+loses stability above about 48 m/s, and the subjects themselves lowered their weights with
+speed (Table 5.4: {0.0809, 16.8} at 40 m/s; Figures 5.22-5.26). `weight_schedule` therefore
+gives {q_y, q_theta} at some speeds and they are interpolated log-linearly in speed
+(extrapolated beyond the ends, which with `TABLE_5_4_TYPICAL` keeps the loop stable to
+60 m/s).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from driver_sim.core.longitudinal_model import STANDSTILL_SPEED_MPS
+from driver_sim.core.lqr_driver import DriverStep, LqrPreviewDriver, VirtualDriverParams
+from driver_sim.core.lqr_preview import DriverGains, driver_gains
+from driver_sim.core.road import Road
+from driver_sim.core.speed_choice import TABLE_2_1, surface_speed_mps
+from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
+from driver_sim.errors import ConfigError
+
+__all__ = ['FreeSpeedDriver', 'SpeedChoiceParams', 'SpeedProfile', 'TABLE_5_4_TYPICAL',
+           'design_speed_mps', 'pedal_command', 'scheduled_weights']
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Table 5.4, subjects 2-5 (typical, G_I, 2.5 m road): (speed [m/s], q_y, q_theta).
+TABLE_5_4_TYPICAL = ((20.0, 0.140, 19.4), (40.0, 0.0809, 16.8))
+
+
+@dataclass(frozen=True, slots=True)
+class SpeedChoiceParams:
+    """How a virtual driver chooses its speed.
+
+    Attributes
+    ----------
+    coefficients : dict
+        ``a4_mps, b4_m2ps, c4_1ps, d4_mps`` of eq. 2.3 (Table 2.1).
+    max_speed_mps : float
+        U_max, the cap on straights (the vehicle's top speed is about 63 m/s, App. B).
+    decel_mps2 : float
+        a_b, the planned braking before curves.
+    lookahead_s : float
+        t_look: the target is read this far ahead of the vehicle.
+    time_constant_s : float
+        tau of the speed loop.
+    gain_speed_step_mps : float
+        Width of the speed bands the steering gains are designed for.
+    weight_schedule : tuple of (speed_mps, q_y, q_theta)
+        Steering weights by speed, interpolated log-linearly (see the module docstring);
+        empty keeps the driver's own weights at every speed.
+    """
+
+    coefficients: dict[str, float] = field(default_factory=lambda: dict(TABLE_2_1))
+    max_speed_mps: float = 60.0
+    decel_mps2: float = 3.0
+    lookahead_s: float = 1.0
+    time_constant_s: float = 1.0
+    gain_speed_step_mps: float = 1.0
+    weight_schedule: tuple[tuple[float, float, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        rows = tuple(tuple(float(v) for v in row) for row in self.weight_schedule)
+        if any(len(r) != 3 or not all(np.isfinite(r)) or min(r) <= 0.0 for r in rows):
+            raise ConfigError(f'weight_schedule rows must be (speed_mps, q_y, q_theta), all '
+                              f'> 0, got {self.weight_schedule!r}')
+        if len({r[0] for r in rows}) != len(rows):
+            raise ConfigError(f'weight_schedule has a speed twice: {self.weight_schedule!r}')
+        object.__setattr__(self, 'weight_schedule', tuple(sorted(rows)))
+        missing = sorted(set(TABLE_2_1) - set(self.coefficients))
+        if missing:
+            raise ConfigError(f'speed-choice coefficients lack {", ".join(missing)}; give all '
+                              f'of {", ".join(TABLE_2_1)} (eq. 2.3, Table 2.1)')
+        for name in ('max_speed_mps', 'decel_mps2', 'time_constant_s', 'gain_speed_step_mps'):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0.0):
+                raise ConfigError(f'speed choice {name} must be > 0, got {v!r}')
+        if not (np.isfinite(self.lookahead_s) and self.lookahead_s >= 0.0):
+            raise ConfigError(f'speed choice lookahead_s must be >= 0, got '
+                              f'{self.lookahead_s!r}')
+
+
+@dataclass(frozen=True, slots=True)
+class SpeedProfile:
+    """Allowed and target speed along a road (steps 1 and 2 of the module docstring).
+
+    Attributes
+    ----------
+    s_m : (n,) ndarray
+        Distances [m], `spacing_m` apart from the road's start.
+    allowed_mps, target_mps : (n,) ndarray
+        U_a and U_t [m/s].
+    """
+
+    s_m: FloatArray
+    allowed_mps: FloatArray
+    target_mps: FloatArray
+
+    @classmethod
+    def for_road(cls, road: Road, params: SpeedChoiceParams, *,
+                 spacing_m: float = 1.0) -> SpeedProfile:
+        """Build the profile of `road`.
+
+        Parameters
+        ----------
+        road : Road
+            The road.
+        params : SpeedChoiceParams
+            Speed choice.
+        spacing_m : float, optional
+            Grid spacing [m].
+
+        Returns
+        -------
+        SpeedProfile
+            The profile.
+        """
+        if not (np.isfinite(spacing_m) and spacing_m > 0.0):
+            raise ConfigError(f'spacing_m must be > 0, got {spacing_m!r}')
+        n = int(np.ceil(road.length_m / spacing_m)) + 1
+        s = road.s_m[0] + spacing_m * np.arange(n)
+        curv = np.abs(road.curvature_at(s))
+        with np.errstate(divide='ignore'):
+            radius = np.reciprocal(curv)
+        allowed = np.minimum(surface_speed_mps(radius, road.width_at(s), params.coefficients),
+                             params.max_speed_mps)
+        allowed = np.maximum(allowed, STANDSTILL_SPEED_MPS)
+        target = allowed.copy()
+        step = 2.0 * params.decel_mps2 * spacing_m
+        for i in range(n - 2, -1, -1):   # the braking envelope, from the end backwards
+            target[i] = min(target[i], np.sqrt(target[i + 1] ** 2 + step))
+        return cls(s, allowed, target)
+
+    def target_at(self, s_m: float) -> float:
+        """U_t at `s_m` (held beyond the ends) [m/s]."""
+        return float(np.interp(s_m, self.s_m, self.target_mps))
+
+
+def pedal_command(speed_mps: float, s_m: float, profile: SpeedProfile,
+                  params: SpeedChoiceParams,
+                  vehicle: VehicleParams = DEFAULT_VEHICLE) -> tuple[float, float]:
+    """Step 3 of the module docstring: the pedals for the vehicle at `s_m` doing `speed_mps`.
+
+    Parameters
+    ----------
+    speed_mps : float
+        U [m/s].
+    s_m : float
+        Distance along the road [m].
+    profile : SpeedProfile
+        The road's target speeds.
+    params : SpeedChoiceParams
+        Look-ahead and time constant.
+    vehicle : VehicleParams, optional
+        The vehicle (Appendix B) whose eq. B.1 is inverted.
+
+    Returns
+    -------
+    tuple of float
+        ``(throttle_ratio, brake_ratio)``, each in [0, 1], at most one non-zero.
+    """
+    u = max(float(speed_mps), 0.0)
+    ref = profile.target_at(s_m + u * params.lookahead_s)
+    accel = (ref - u) / params.time_constant_s
+    roll = vehicle.rolling_resistance_n * min(u / STANDSTILL_SPEED_MPS, 1.0)
+    force = vehicle.mass_kg * accel + vehicle.drag_coefficient_kgpm * u * u + roll
+    phi = float(np.clip(force * max(u, STANDSTILL_SPEED_MPS) / vehicle.max_power_w, -1.0, 1.0))
+    return max(phi, 0.0), max(-phi, 0.0)
+
+
+def scheduled_weights(speed_mps: float,
+                      schedule: tuple[tuple[float, float, float], ...]) -> tuple[float, float]:
+    """{q_y, q_theta} at `speed_mps`, log-linear in speed through `schedule`'s rows.
+
+    Parameters
+    ----------
+    speed_mps : float
+        U [m/s].
+    schedule : tuple of (speed_mps, q_y, q_theta)
+        At least one row, sorted by speed; one row gives constant weights.
+
+    Returns
+    -------
+    tuple of float
+        ``(q_y, q_theta)``; beyond the first and last rows the end segments are extended.
+    """
+    if not schedule:
+        raise ConfigError('scheduled_weights needs at least one (speed_mps, q_y, q_theta) row')
+    if len(schedule) == 1:
+        return schedule[0][1], schedule[0][2]
+    speeds = np.array([r[0] for r in schedule])
+    i = int(np.clip(np.searchsorted(speeds, speed_mps) - 1, 0, speeds.size - 2))
+    (u0, qy0, qt0), (u1, qy1, qt1) = schedule[i], schedule[i + 1]
+    f = (float(speed_mps) - u0) / (u1 - u0)
+    return float(qy0 * (qy1 / qy0) ** f), float(qt0 * (qt1 / qt0) ** f)
+
+
+def design_speed_mps(speed_mps: float, params: SpeedChoiceParams, *,
+                     minimum_mps: float = 5.0) -> float:
+    """The speed band centre the steering gains are designed for at `speed_mps`.
+
+    Parameters
+    ----------
+    speed_mps : float
+        U [m/s].
+    params : SpeedChoiceParams
+        Its ``gain_speed_step_mps`` is the band width.
+    minimum_mps : float, optional
+        No design below this speed (the preview spacing U T must stay useful) [m/s].
+
+    Returns
+    -------
+    float
+        The nearest multiple of the band width, at least `minimum_mps` [m/s].
+    """
+    step = params.gain_speed_step_mps
+    return max(minimum_mps, step * round(float(speed_mps) / step))
+
+
+class FreeSpeedDriver:
+    """A virtual driver for free-speed trials: scheduled LQR steering plus pedals.
+
+    Parameters
+    ----------
+    params : VirtualDriverParams
+        Steering model, weights, delay and noise (as for fixed-speed trials).
+    speed_choice : SpeedChoiceParams
+        How the speed is chosen.
+    road : Road
+        The road (the driver previews it, as a subject sees it).
+    vehicle : VehicleParams, optional
+        The vehicle the driver has learnt.
+    rng : numpy.random.Generator, optional
+        Steering-noise source (needed when the noise RMS is > 0 and no `noise_source`).
+    noise_source : callable, optional
+        Returns the next eta sample.
+
+    Notes
+    -----
+    The steering gains are designed for the centre of the current speed band
+    (`design_speed_mps`) and re-designed, keeping the delay line, when the speed leaves the
+    band by more than 60 % of its width (hysteresis, so noise at a band edge does not
+    switch back and forth). Designs are cached per band.
+    """
+
+    def __init__(self, params: VirtualDriverParams, speed_choice: SpeedChoiceParams,
+                 road: Road, vehicle: VehicleParams = DEFAULT_VEHICLE, *,
+                 rng: np.random.Generator | None = None,
+                 noise_source: Callable[[], float] | None = None) -> None:
+        self.params, self.speed_choice, self.vehicle = params, speed_choice, vehicle
+        self.profile = SpeedProfile.for_road(road, speed_choice)
+        self._rng, self._noise_source = rng, noise_source
+        self._gains: dict[float, DriverGains] = {}
+        self._steering: LqrPreviewDriver | None = None
+        self.design_speed_mps = 0.0
+        self.redesigns = 0
+
+    def schedule(self, speed_mps: float) -> float:
+        """Pick (and if needed design) the steering gains for `speed_mps`; returns the
+        design speed, which also sets the preview spacing ``U_d T``."""
+        step = self.speed_choice.gain_speed_step_mps
+        if self._steering is not None and abs(speed_mps - self.design_speed_mps) <= 0.6 * step:
+            return self.design_speed_mps
+        u_d = design_speed_mps(speed_mps, self.speed_choice)
+        if u_d not in self._gains:
+            driver = self.params.driver
+            if self.speed_choice.weight_schedule:
+                q_y, q_theta = scheduled_weights(u_d, self.speed_choice.weight_schedule)
+                driver = driver.replace(q_y=q_y, q_theta=q_theta)
+            self._gains[u_d] = driver_gains(driver, u_d, self.vehicle)
+        if self._steering is None:
+            self._steering = LqrPreviewDriver(self.params, u_d, self.vehicle, rng=self._rng,
+                                              noise_source=self._noise_source,
+                                              gains=self._gains[u_d])
+        else:
+            self._steering.retune(u_d, self.vehicle, gains=self._gains[u_d])
+            self.redesigns += 1
+        self.design_speed_mps = u_d
+        return u_d
+
+    def steer(self, lateral_velocity_mps: float, yaw_rate_radps: float,
+              preview_offsets_m: npt.ArrayLike) -> DriverStep:
+        """The steering sample (after `schedule` for this sample's speed)."""
+        if self._steering is None:
+            raise ConfigError('call schedule(speed_mps) before steer()')
+        return self._steering.steer(lateral_velocity_mps, yaw_rate_radps, preview_offsets_m)
+
+    def pedals(self, speed_mps: float, s_m: float) -> tuple[float, float]:
+        """``(throttle_ratio, brake_ratio)`` for the vehicle at `s_m` doing `speed_mps`."""
+        return pedal_command(speed_mps, s_m, self.profile, self.speed_choice, self.vehicle)
