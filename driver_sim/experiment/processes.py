@@ -32,7 +32,8 @@ def isolated_env(domain_id: int, log_dir: Path) -> dict[str, str]:
     """Environment for a node: its own domain, localhost-only discovery, private logs."""
     env = dict(os.environ)
     env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED='1')
+               ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED='1',
+               DRIVER_SIM_PARENT_PID=str(os.getpid()))   # nodes exit if this process dies
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
     return env
 

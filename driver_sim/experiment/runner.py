@@ -9,7 +9,9 @@ and every process is stopped whatever happens.
 
 from __future__ import annotations
 
+import signal
 import subprocess
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -105,6 +107,7 @@ class ExperimentRunner:
                 'auto_start': False, 'lockstep_ready_nodes': ','.join(ready),
                 'lockstep_step_nodes': 'lateral_error_monitor,recorder' if acc else '',
                 'publish_torque': s.steering == 'human',
+                'await_pedals': bool(s.speed_choice) and acc,
                 'state_every_ticks': self.state_every_ticks(), 'pose_rate_hz': 10.0 if acc
                 else 50.0},
             'lateral_error_monitor': {'clock_mode': mode, 'ack_every_ticks': steps},
@@ -153,6 +156,10 @@ class ExperimentRunner:
         }
         if s.steering == 'virtual':
             meta['driver'] = {'file': s.driver, 'truth': params_for(s.driver, 'virtual_driver')}
+        if s.speed_choice:
+            meta['speed_choice'] = {
+                'file': s.speed_choice,
+                **params_for(s.speed_choice, 'virtual_driver').get('speed_choice', {})}
         return meta
 
     # -- running ----------------------------------------------------------------------
@@ -172,6 +179,7 @@ class ExperimentRunner:
         rclpy.init(context=context, domain_id=self.domain_id)
         node = None
         outcomes: list[TrialOutcome] = []
+        restore = _stop_on_sigterm()
         try:
             node = RunnerNode(context, accelerated=self.accelerated)
             self._start_nodes(group, files)
@@ -185,6 +193,7 @@ class ExperimentRunner:
         except DriverSimError as err:
             raise ExperimentError(f'{self.session.name}: {err}') from err
         finally:
+            restore()
             self.cpu_seconds = group.cpu_seconds()
             codes = group.stop()
             if node is not None:
@@ -206,6 +215,8 @@ class ExperimentRunner:
                 extra += ['--params-file', s.vehicle]
             if name == 'virtual_driver':
                 extra += ['--params-file', s.driver]
+                if s.speed_choice:
+                    extra += ['--params-file', s.speed_choice]
             group.start(name, [*extra, '--params-file', str(path)])
         for exe, args in can_starts:
             group.start(exe, args)
@@ -219,7 +230,9 @@ class ExperimentRunner:
         self._say(f'trial {trial.index} (track {trial.track}): {trial.speed_mps:g} m/s, '
                   f'width {trial.width_m:g} m, road seed {trial.road.seed}')
         road = build_road(trial.road) if trial.speed_mps <= 0.0 else None
+        limit_s = (trial.max_duration_s or road.length_m / 5.0) if road is not None else 0.0
         s_hint: float | None = None
+        first: float | None = None
         started = time.monotonic()
         while True:
             group.check()
@@ -233,6 +246,12 @@ class ExperimentRunner:
                 st = node.last_state
                 s_hint = lateral_axis_crossing(road, st.x_m, st.y_m, st.yaw_rad, s_hint_m=s_hint)
                 if s_hint >= road.s_m[-1] - 5.0:
+                    break
+                stamp = st.header.stamp.sec + 1e-9 * st.header.stamp.nanosec
+                first = stamp if first is None else first
+                if stamp - first > limit_s:
+                    self._say(f'trial {trial.index}: stopped after {limit_s:g} s at '
+                              f'S = {s_hint:.0f} m of {road.s_m[-1]:.0f} m (max_duration_s)')
                     break
         if self.accelerated:
             node.wait_for(lambda: node.recorder_tick >= node.final_tick, group, 60.0,
@@ -251,3 +270,24 @@ class ExperimentRunner:
         if not candidates:
             raise ExperimentError(f'no bag for trial {trial.index} under {base}')
         return candidates[-1]
+
+
+def _stop_on_sigterm() -> Callable[[], None]:
+    """Make SIGTERM (and SIGHUP) unwind like Ctrl-C, so the nodes are stopped on the way out.
+
+    Python's default SIGTERM action ends the process at once, skipping ``finally`` and
+    orphaning the nodes. Returns the function that restores the previous handlers.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+
+    def interrupt(signum: int, _frame: object) -> None:
+        raise KeyboardInterrupt(f'signal {signal.Signals(signum).name}')
+
+    old = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGTERM, signal.SIGHUP)}
+
+    def restore() -> None:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+
+    return restore

@@ -9,6 +9,7 @@ import os
 import signal
 import sys
 import threading
+import time
 import traceback
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -18,6 +19,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy,
     HistoryPolicy,
@@ -27,6 +29,7 @@ from rclpy.qos import (
 )
 from rclpy.signals import SignalHandlerOptions
 
+from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.vehicle_model import VehicleParams
 from driver_sim.errors import ConfigError, DriverSimError
 
@@ -38,6 +41,7 @@ __all__ = [
     'Diagnostics',
     'declare',
     'declare_clock_mode',
+    'declare_speed_choice',
     'declare_vehicle',
     'make_executor',
     'run_node',
@@ -142,6 +146,41 @@ def declare_vehicle(node: Node) -> VehicleParams:
     return VehicleParams(**values)
 
 
+_SPEED_CHOICE_DOC = {
+    'enabled': 'choose the speed with the pedals in free-speed trials (speed_mps 0)',
+    'a4_mps': 'a4 of eq. 2.3 [m/s] (Table 2.1)', 'b4_m2ps': 'b4 of eq. 2.3 [m^2/s]',
+    'c4_1ps': 'c4 of eq. 2.3 [1/s]', 'd4_mps': 'd4 of eq. 2.3 [m/s]',
+    'max_speed_mps': 'cap on straights [m/s]', 'decel_mps2': 'planned braking [m/s^2]',
+    'lookahead_s': 'target read this far ahead [s]', 'time_constant_s': 'speed loop [s]',
+    'gain_speed_step_mps': 'steering gains designed per band of this width [m/s]',
+    'weight_speeds_mps': 'weight schedule: speeds [m/s]', 'weight_q_y': 'q_y at those speeds',
+    'weight_q_theta': 'q_theta at those speeds',
+}
+
+
+def declare_speed_choice(node: Node) -> SpeedChoiceParams | None:
+    """Declare ``speed_choice.*`` (params/drivers/speed_choice_*.yaml); None if disabled."""
+    from driver_sim.io.params_file import SPEED_CHOICE_KEYS, speed_choice_from_mapping
+
+    base = SpeedChoiceParams()
+    defaults: dict[str, Any] = {**base.coefficients, 'enabled': False,
+                                **{k: getattr(base, k) for k in (
+                                    'max_speed_mps', 'decel_mps2', 'lookahead_s',
+                                    'time_constant_s', 'gain_speed_step_mps')}}
+    raw: dict[str, Any] = {}
+    for key, kind in SPEED_CHOICE_KEYS.items():
+        name = f'speed_choice.{key}'
+        if kind is list:      # no default: unset unless the file gives it
+            value = node.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY,
+                                           ParameterDescriptor(description=_SPEED_CHOICE_DOC[
+                                               key], read_only=True)).value
+            if value is not None:
+                raw[key] = [float(v) for v in value]
+        else:
+            raw[key] = declare(node, name, defaults[key], _SPEED_CHOICE_DOC[key])
+    return speed_choice_from_mapping(raw, source=f'{node.get_name()} speed_choice parameters')
+
+
 class Diagnostics:
     """Publishes one DiagnosticStatus for a node on /diagnostics at 1 Hz (wall time)."""
 
@@ -170,6 +209,26 @@ def make_executor() -> rclpy.executors.Executor:
     except ImportError:   # older rclpy
         return rclpy.executors.SingleThreadedExecutor()
     return EventsExecutor()
+
+
+class _OrphanWatch:
+    """Started by the experiment runner (``DRIVER_SIM_PARENT_PID``): notice when it is gone.
+
+    The runner stops its nodes itself, but if it is SIGKILLed it cannot; then each node
+    sees its parent change, closes (the recorder its bag) and exits instead of running on.
+    """
+
+    def __init__(self, period_s: float = 0.5) -> None:
+        value = os.environ.get('DRIVER_SIM_PARENT_PID', '')
+        self.parent = int(value) if value.isdigit() else None
+        self._period, self._next = period_s, 0.0
+
+    def check(self) -> bool:
+        """True once the parent process is no longer the one that started this node."""
+        if self.parent is None or time.monotonic() < self._next:
+            return False
+        self._next = time.monotonic() + self._period
+        return os.getppid() != self.parent
 
 
 def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> None:
@@ -223,8 +282,13 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
             executor.add_node(node)
         if profiler is not None:
             profiler.enable()
+        orphan = _OrphanWatch()
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+            if orphan.check():
+                print(f'[{name}] the experiment runner (pid {orphan.parent}) is gone; '
+                      'shutting down', file=sys.stderr, flush=True)
+                break
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except DriverSimError as err:

@@ -1,0 +1,103 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Stopping `driver-sim experiment run` from outside leaves no node behind, and no data lost."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+from ros_helpers import PARAMS, new_domain_id
+
+from driver_sim.io.trial_data import load_trial
+
+pytestmark = pytest.mark.ros
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for stat in Path('/proc').glob('[0-9]*/stat'):
+        try:
+            fields = stat.read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def _alive(pids: list[int]) -> list[int]:
+    alive = []
+    for p in pids:
+        try:
+            state = Path(f'/proc/{p}/stat').read_text().rsplit(')', 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != 'Z':
+            alive.append(p)
+    return alive
+
+
+def _start(tmp: Path) -> tuple[subprocess.Popen[bytes], list[int], Path]:
+    session = tmp / 'long.yaml'
+    session.write_text(textwrap.dedent(f"""\
+        session: long
+        steering: virtual
+        clock_mode: accelerated
+        driver: {PARAMS / 'drivers' / 'typical.yaml'}
+        vehicle: {PARAMS / 'vehicle.yaml'}
+        road: {{kind: random, length_m: 20000.0, cutoff_cycles_per_m: 0.1}}
+        trials:
+          - {{track: 1, speed_mps: 20.0, width_m: 3.5, road: {{seed: 5}}}}
+        """))
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_LOG_DIR=str(tmp / 'roslog'))
+    runner = subprocess.Popen([sys.executable, '-m', 'driver_sim.cli', 'experiment', 'run',
+                               str(session), '--out', str(tmp / 'out'), '--domain-id',
+                               str(new_domain_id())], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE)
+    bag_dir = tmp / 'out' / 'long' / 'trial_00_track_01'
+    deadline = time.monotonic() + 120.0
+    while not list(bag_dir.glob('*.mcap')):
+        assert runner.poll() is None, runner.stderr.read().decode() if runner.stderr else ''
+        assert time.monotonic() < deadline, 'the trial did not start'
+        time.sleep(0.2)
+    time.sleep(3.0)                          # driving now
+    nodes = _alive(_children(runner.pid))
+    assert len(nodes) >= 5, nodes            # road, vehicle, monitor, driver, recorder
+    return runner, nodes, bag_dir
+
+
+def _wait_gone(pids: list[int], timeout_s: float) -> list[int]:
+    deadline = time.monotonic() + timeout_s
+    while _alive(pids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    return _alive(pids)
+
+
+def test_sigterm_to_the_runner_stops_every_node(tmp_path):
+    runner, nodes, bag_dir = _start(tmp_path)
+    runner.send_signal(signal.SIGTERM)
+    assert runner.wait(timeout=30) == 130                 # reported as interrupted
+    assert _wait_gone(nodes, 5.0) == []
+    assert load_trial(bag_dir).stream('vehicle_state')['time_s'].size > 100
+
+
+def test_nodes_of_a_sigkilled_runner_close_and_exit_by_themselves(tmp_path):
+    """The runner cannot clean up after SIGKILL; its nodes notice and exit, and the recorder
+    closes its bag on the way out, so it reads without salvage."""
+    runner, nodes, bag_dir = _start(tmp_path)
+    runner.kill()
+    runner.wait(timeout=10)
+    try:
+        assert _wait_gone(nodes, 15.0) == []
+    finally:
+        for p in _alive(nodes):                   # never leave our own processes behind
+            os.kill(p, signal.SIGKILL)
+    data = load_trial(bag_dir)
+    assert data.stream('vehicle_state')['time_s'].size > 100
