@@ -26,6 +26,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument('--steering', choices=STEERING_SOURCES, default=None,
                    help='override who steers')
     r.add_argument('--driver', default=None, help='override the virtual driver preset')
+    r.add_argument('--speed-choice', metavar='YAML', default=None,
+                   help='speed choice of the virtual driver in free-speed trials '
+                        '(params/drivers/speed_choice_table_2_1.yaml)')
     r.add_argument('--trials', type=int, default=None, help='run only the first N trials')
     r.add_argument('--storage', choices=tuple(STORAGES), default='mcap', help='bag storage')
     r.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID (random)')
@@ -38,7 +41,8 @@ def run(args: argparse.Namespace) -> int:
 
     session = load_session(args.session)
     changes = {k: v for k, v in (('clock_mode', args.clock), ('steering', args.steering),
-                                 ('driver', args.driver)) if v is not None}
+                                 ('driver', args.driver),
+                                 ('speed_choice', args.speed_choice)) if v is not None}
     if args.trials is not None:
         changes['trials'] = session.trials[:args.trials]
     session = session.replace(**changes) if changes else session
@@ -53,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
         rows.append({'trial': o.trial.index, 'track': o.trial.track,
                      'speed_mps': o.trial.speed_mps, 'width_m': o.trial.width_m,
                      'bag': str(o.bag_path), 'wall_time_s': o.wall_time_s, **summary})
-    lines = [f"track {r['track']:2d} at {r['speed_mps']:4.1f} m/s, {r['width_m']:.1f} m: "
+    lines = [f"track {r['track']:2d} at {r['mean_speed_mps']:4.1f} m/s"
+             f"{'' if r['speed_mps'] else ' (free)'}, {r['width_m']:.1f} m: "
              f"RMS steer {r['rms_steer_deg']:5.2f} deg, p95 |e| {r['p95_lateral_error_m']:.3f} m, "
              f"buzzer {r['buzzer_time_s']:5.1f} s  ({r['wall_time_s']:.1f} s wall) -> {r['bag']}"
              for r in rows]

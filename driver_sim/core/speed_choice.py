@@ -294,7 +294,9 @@ def _lstsq(X: FloatArray, y: FloatArray) -> tuple[FloatArray, float | None]:
         return b, None
     ss_tot = float(np.sum((y - y.mean()) ** 2))
     ss_res = float(np.sum((y - X @ b) ** 2))
-    return b, (1.0 - ss_res / ss_tot if ss_tot > 0.0 else None)
+    # r^2 is undefined when the regressed variable does not vary (e.g. every speed capped)
+    varies = ss_tot > 1e-12 * float(np.sum(y ** 2))
+    return b, (1.0 - ss_res / ss_tot if varies else None)
 
 
 @dataclass(frozen=True, slots=True)

@@ -24,13 +24,20 @@ loses stability above about 48 m/s, and the subjects themselves lowered their we
 speed (Table 5.4: {0.0809, 16.8} at 40 m/s; Figures 5.22-5.26). `weight_schedule` therefore
 gives {q_y, q_theta} at some speeds and they are interpolated log-linearly in speed
 (extrapolated beyond the ends, which with `TABLE_5_4_TYPICAL` keeps the loop stable to
-60 m/s).
+60 m/s on the vehicle of Table A.6.2).
+
+Even so a driver with a 0.2 s delay cannot stabilise every vehicle at every speed (on the
+neutral-steer vehicle of Table A.6.1 the scheduled typical driver loses stability above
+about 43 m/s). `FreeSpeedDriver` therefore caps its target speed at the highest speed band
+whose closed loop (section 3.4, `stability.closed_loop_stability`, linearised on a straight)
+has a spectral radius below ``1 - stability_margin``, and reports it.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -40,8 +47,9 @@ from driver_sim.core.lqr_driver import DriverStep, LqrPreviewDriver, VirtualDriv
 from driver_sim.core.lqr_preview import DriverGains, driver_gains
 from driver_sim.core.road import Road
 from driver_sim.core.speed_choice import TABLE_2_1, surface_speed_mps
+from driver_sim.core.stability import closed_loop_stability
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
-from driver_sim.errors import ConfigError
+from driver_sim.errors import ConfigError, DriverSimWarning
 
 __all__ = ['FreeSpeedDriver', 'SpeedChoiceParams', 'SpeedProfile', 'TABLE_5_4_TYPICAL',
            'design_speed_mps', 'pedal_command', 'scheduled_weights']
@@ -73,6 +81,9 @@ class SpeedChoiceParams:
     weight_schedule : tuple of (speed_mps, q_y, q_theta)
         Steering weights by speed, interpolated log-linearly (see the module docstring);
         empty keeps the driver's own weights at every speed.
+    stability_margin : float
+        The speed is capped where the steering loop's spectral radius reaches
+        ``1 - stability_margin``.
     """
 
     coefficients: dict[str, float] = field(default_factory=lambda: dict(TABLE_2_1))
@@ -82,6 +93,7 @@ class SpeedChoiceParams:
     time_constant_s: float = 1.0
     gain_speed_step_mps: float = 1.0
     weight_schedule: tuple[tuple[float, float, float], ...] = ()
+    stability_margin: float = 0.01
 
     def __post_init__(self) -> None:
         rows = tuple(tuple(float(v) for v in row) for row in self.weight_schedule)
@@ -99,6 +111,9 @@ class SpeedChoiceParams:
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0.0):
                 raise ConfigError(f'speed choice {name} must be > 0, got {v!r}')
+        if not (np.isfinite(self.stability_margin) and 0.0 <= self.stability_margin < 1.0):
+            raise ConfigError(f'speed choice stability_margin must be in [0, 1), got '
+                              f'{self.stability_margin!r}')
         if not (np.isfinite(self.lookahead_s) and self.lookahead_s >= 0.0):
             raise ConfigError(f'speed choice lookahead_s must be >= 0, got '
                               f'{self.lookahead_s!r}')
@@ -264,7 +279,9 @@ class FreeSpeedDriver:
     The steering gains are designed for the centre of the current speed band
     (`design_speed_mps`) and re-designed, keeping the delay line, when the speed leaves the
     band by more than 60 % of its width (hysteresis, so noise at a band edge does not
-    switch back and forth). Designs are cached per band.
+    switch back and forth). Designs are cached per band. At construction every band up to
+    ``max_speed_mps`` is designed and checked for stability; `stable_speed_mps` is the
+    highest stable band below the first unstable one, and the target never exceeds it.
     """
 
     def __init__(self, params: VirtualDriverParams, speed_choice: SpeedChoiceParams,
@@ -272,12 +289,47 @@ class FreeSpeedDriver:
                  rng: np.random.Generator | None = None,
                  noise_source: Callable[[], float] | None = None) -> None:
         self.params, self.speed_choice, self.vehicle = params, speed_choice, vehicle
-        self.profile = SpeedProfile.for_road(road, speed_choice)
         self._rng, self._noise_source = rng, noise_source
         self._gains: dict[float, DriverGains] = {}
         self._steering: LqrPreviewDriver | None = None
         self.design_speed_mps = 0.0
         self.redesigns = 0
+        self.stable_speed_mps = self._stability_limit()
+        capped = replace(speed_choice, max_speed_mps=min(speed_choice.max_speed_mps,
+                                                         self.stable_speed_mps))
+        self.profile = SpeedProfile.for_road(road, capped)
+
+    def _design(self, u_d: float) -> DriverGains:
+        if u_d not in self._gains:
+            driver = self.params.driver
+            if self.speed_choice.weight_schedule:
+                q_y, q_theta = scheduled_weights(u_d, self.speed_choice.weight_schedule)
+                driver = driver.replace(q_y=q_y, q_theta=q_theta)
+            self._gains[u_d] = driver_gains(driver, u_d, self.vehicle)
+        return self._gains[u_d]
+
+    def _stability_limit(self) -> float:
+        sc = self.speed_choice
+        limit = 1.0 - sc.stability_margin
+        stable = 0.0
+        u = design_speed_mps(0.0, sc)
+        while u <= sc.max_speed_mps + 1e-9:
+            with warnings.catch_warnings():   # bands never driven need not warn
+                warnings.simplefilter('ignore', DriverSimWarning)
+                gains = self._design(u)
+            loop = closed_loop_stability(gains,
+                                         loop_delay_steps=self.params.loop_delay_steps,
+                                         vehicle=self.vehicle)
+            if loop.spectral_radius >= limit:
+                break
+            stable = u
+            u += sc.gain_speed_step_mps
+        if stable == 0.0:
+            raise ConfigError(f'{self.params.driver.model} with these weights and a '
+                              f'{self.params.loop_delay_s} s delay is not stable even at '
+                              f'{design_speed_mps(0.0, sc):g} m/s on this vehicle; lower the '
+                              'weights or the delay')
+        return stable if u <= sc.max_speed_mps + 1e-9 else sc.max_speed_mps
 
     def schedule(self, speed_mps: float) -> float:
         """Pick (and if needed design) the steering gains for `speed_mps`; returns the
@@ -286,18 +338,12 @@ class FreeSpeedDriver:
         if self._steering is not None and abs(speed_mps - self.design_speed_mps) <= 0.6 * step:
             return self.design_speed_mps
         u_d = design_speed_mps(speed_mps, self.speed_choice)
-        if u_d not in self._gains:
-            driver = self.params.driver
-            if self.speed_choice.weight_schedule:
-                q_y, q_theta = scheduled_weights(u_d, self.speed_choice.weight_schedule)
-                driver = driver.replace(q_y=q_y, q_theta=q_theta)
-            self._gains[u_d] = driver_gains(driver, u_d, self.vehicle)
+        gains = self._design(u_d)
         if self._steering is None:
             self._steering = LqrPreviewDriver(self.params, u_d, self.vehicle, rng=self._rng,
-                                              noise_source=self._noise_source,
-                                              gains=self._gains[u_d])
+                                              noise_source=self._noise_source, gains=gains)
         else:
-            self._steering.retune(u_d, self.vehicle, gains=self._gains[u_d])
+            self._steering.retune(u_d, self.vehicle, gains=gains)
             self.redesigns += 1
         self.design_speed_mps = u_d
         return u_d

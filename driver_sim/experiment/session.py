@@ -8,6 +8,7 @@ A session file (``params/experiments/*.yaml``)::
     steering: human            # human (CAN wheel) or virtual (params/drivers/*.yaml)
     clock_mode: realtime       # realtime, or accelerated (virtual driver, lock-step)
     driver: params/drivers/typical.yaml
+    speed_choice: ''           # free-speed virtual driver: params/drivers/speed_choice_*.yaml
     vehicle: params/vehicle.yaml
     warmup_s: 10.0             # data before this is flagged as warm-up (section 5.1.2)
     road: {kind: random, length_m: 4000.0, cutoff_cycles_per_m: 0.1}   # defaults
@@ -38,8 +39,9 @@ __all__ = ['STEERING_SOURCES', 'Session', 'Trial', 'load_session']
 STEERING_SOURCES = ('human', 'virtual')
 _SESSION_KEYS = ('session', 'description', 'subject', 'steering', 'clock_mode', 'driver',
                  'vehicle', 'warmup_s', 'road', 'trials', 'initial_speed_mps', 'rate_hz',
-                 'state_rate_hz', 'can')
-_TRIAL_KEYS = ('track', 'speed_mps', 'width_m', 'road', 'warmup_s', 'initial_speed_mps')
+                 'state_rate_hz', 'can', 'speed_choice')
+_TRIAL_KEYS = ('track', 'speed_mps', 'width_m', 'road', 'warmup_s', 'initial_speed_mps',
+               'max_duration_s')
 
 
 @dataclass(frozen=True)
@@ -62,6 +64,10 @@ class Trial:
         Leading data flagged as warm-up [s].
     initial_speed_mps : float
         Start speed of a free-speed trial [m/s].
+    max_duration_s : float
+        A free-speed trial also ends after this long [s]; 0: the road's length at 5 m/s
+        (so a driver who stops, or a virtual driver who leaves the road, cannot hold the
+        session forever).
     """
 
     index: int
@@ -71,6 +77,7 @@ class Trial:
     road: RoadSpec
     warmup_s: float = 10.0
     initial_speed_mps: float = 20.0
+    max_duration_s: float = 0.0
 
     @property
     def duration_s(self) -> float:
@@ -102,6 +109,9 @@ class Session:
         ``realtime`` or ``accelerated``.
     driver : str
         Virtual driver preset (path) when steering is virtual.
+    speed_choice : str
+        Speed-choice file (path) of the virtual driver for free-speed trials; '' for none
+        (then free-speed trials need a human on the pedals).
     vehicle : str
         Vehicle parameter file (path).
     description : str
@@ -126,6 +136,7 @@ class Session:
     steering: str = 'virtual'
     clock_mode: str = 'accelerated'
     driver: str = 'params/drivers/typical.yaml'
+    speed_choice: str = ''
     vehicle: str = 'params/vehicle.yaml'
     description: str = ''
     rate_hz: float = 500.0
@@ -144,9 +155,15 @@ class Session:
         if self.clock_mode == 'accelerated' and self.steering == 'human':
             raise ConfigError(f'{self.source}: a human cannot drive in accelerated time; use '
                               'clock_mode: realtime or steering: virtual')
-        if self.clock_mode == 'accelerated' and any(t.speed_mps <= 0.0 for t in self.trials):
-            raise ConfigError(f'{self.source}: free-speed trials (speed_mps: 0) need a human '
-                              'on the pedals; run them in realtime')
+        if self.speed_choice and self.steering != 'virtual':
+            raise ConfigError(f'{self.source}: speed_choice is for a virtual driver; remove it '
+                              'or set steering: virtual')
+        if (self.clock_mode == 'accelerated' and not self.speed_choice
+                and any(t.speed_mps <= 0.0 for t in self.trials)):
+            raise ConfigError(f'{self.source}: free-speed trials (speed_mps: 0) in accelerated '
+                              'time need a virtual driver that chooses its speed; add '
+                              'speed_choice: params/drivers/speed_choice_table_2_1.yaml, or '
+                              'run them in realtime with a human on the pedals')
         if not self.trials:
             raise ConfigError(f'{self.source}: a session needs at least one trial')
         if not 0.0 < self.state_rate_hz <= self.rate_hz:
@@ -226,13 +243,16 @@ def load_session(path: str | Path) -> Session:
         trials.append(Trial(index=i, track=int(t.get('track', i + 1)),
                             speed_mps=float(t['speed_mps']), width_m=width, road=road,
                             warmup_s=float(t.get('warmup_s', warmup)),
-                            initial_speed_mps=float(t.get('initial_speed_mps', init_speed))))
+                            initial_speed_mps=float(t.get('initial_speed_mps', init_speed)),
+                            max_duration_s=float(t.get('max_duration_s', 0.0))))
     return Session(
         name=str(doc.get('session', p.stem)), trials=tuple(trials),
         subject=str(doc.get('subject', '')), steering=str(doc.get('steering', 'virtual')),
         clock_mode=str(doc.get('clock_mode', 'accelerated')),
         driver=_resolve(str(doc.get('driver', 'params/drivers/typical.yaml')), p.parent),
         vehicle=_resolve(str(doc.get('vehicle', 'params/vehicle.yaml')), p.parent),
+        speed_choice=_resolve(str(doc['speed_choice']), p.parent)
+        if doc.get('speed_choice') else '',
         description=str(doc.get('description', '')), rate_hz=float(doc.get('rate_hz', 500.0)),
         state_rate_hz=float(doc.get('state_rate_hz', 100.0)),
         source=str(p), can=can_section(doc.get('can'), source=str(p), base=p.parent))

@@ -24,16 +24,19 @@ import yaml
 from driver_sim.core.driver_model import DriverParams
 from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.noise import NoiseParams
+from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.vehicle_model import VehicleParams
 from driver_sim.errors import ConfigError
 
 __all__ = [
     'DRIVER_KEYS',
+    'SPEED_CHOICE_KEYS',
     'VEHICLE_KEYS',
     'dataclass_from_mapping',
     'driver_mapping',
     'load_params',
     'params_for',
+    'speed_choice_from_mapping',
     'vehicle_from_mapping',
     'virtual_driver_from_mapping',
 ]
@@ -262,3 +265,56 @@ def virtual_driver_from_mapping(mapping: Mapping[str, Any], *, source: str,
                               noise=noise, noise_entry=m.get('noise_entry') or None,
                               max_steer_rad=m.get('max_steer_rad', 3.0 * np.pi))
     return vdp, {'seed': m.get('seed', 0), 'design_speed_mps': m.get('design_speed_mps', 0.0)}
+
+
+#: Keys under ``speed_choice:`` of a virtual driver's parameters (ROS: ``speed_choice.<key>``).
+SPEED_CHOICE_KEYS: dict[str, type] = {
+    'enabled': bool, 'a4_mps': float, 'b4_m2ps': float, 'c4_1ps': float, 'd4_mps': float,
+    'max_speed_mps': float, 'decel_mps2': float, 'lookahead_s': float,
+    'time_constant_s': float, 'gain_speed_step_mps': float, 'weight_speeds_mps': list,
+    'weight_q_y': list, 'weight_q_theta': list,
+}
+_SCHEDULE_KEYS = ('weight_speeds_mps', 'weight_q_y', 'weight_q_theta')
+
+
+def speed_choice_from_mapping(mapping: Mapping[str, Any] | None, *,
+                              source: str) -> SpeedChoiceParams | None:
+    """A virtual driver's speed choice from the ``speed_choice:`` mapping of its parameters.
+
+    Parameters
+    ----------
+    mapping : Mapping or None
+        Keys of `SPEED_CHOICE_KEYS` (``a4_mps``... eq. 2.3; the three ``weight_*`` lists
+        give the steering-weight schedule row by row). None or ``enabled: false``: no
+        speed choice.
+    source : str
+        For messages.
+
+    Returns
+    -------
+    SpeedChoiceParams or None
+        None when disabled.
+    """
+    if not mapping or not mapping.get('enabled', False):
+        return None
+    _check_keys(mapping, SPEED_CHOICE_KEYS, (), (), source, '')
+    m: dict[str, Any] = {}
+    for k, v in mapping.items():
+        if SPEED_CHOICE_KEYS[k] is list:
+            if not isinstance(v, (list, tuple)) or not all(
+                    isinstance(x, float) and not isinstance(x, bool) for x in v):
+                raise ConfigError(f'{source}: speed_choice.{k} must be a list of floats, got '
+                                  f'{v!r}')
+            m[k] = [float(x) for x in v]
+        else:
+            m[k] = _check_type(f'speed_choice.{k}', v, SPEED_CHOICE_KEYS[k], source)
+    rows = [m.get(k, []) for k in _SCHEDULE_KEYS]
+    if len({len(r) for r in rows}) != 1:
+        raise ConfigError(f'{source}: speed_choice.weight_speeds_mps, weight_q_y and '
+                          f'weight_q_theta must have one length, got {[len(r) for r in rows]}')
+    coef = {k: m[k] for k in ('a4_mps', 'b4_m2ps', 'c4_1ps', 'd4_mps') if k in m}
+    base = SpeedChoiceParams()
+    kwargs = {k: m[k] for k in ('max_speed_mps', 'decel_mps2', 'lookahead_s',
+                                 'time_constant_s', 'gain_speed_step_mps') if k in m}
+    return SpeedChoiceParams(coefficients={**base.coefficients, **coef},
+                             weight_schedule=tuple(zip(*rows)), **kwargs)

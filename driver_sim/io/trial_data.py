@@ -147,7 +147,8 @@ def trial_summary(data: TrialData, *, vehicle_width_m: float = 2.0) -> dict[str,
     -------
     dict
         ``rms_steer_deg``, ``p95_steer_deg``, ``p95_lateral_error_m``,
-        ``p95_heading_error_deg``, ``buzzer_time_s``, ``duration_s``, ``states``.
+        ``p95_heading_error_deg``, ``buzzer_time_s``, ``duration_s``, ``states``,
+        ``mean_speed_mps`` (the trial's speed, or the time-mean one of a free-speed trial).
     """
     vs = data.stream('vehicle_state')
     le = data.stream('lateral_error')
@@ -168,4 +169,5 @@ def trial_summary(data: TrialData, *, vehicle_width_m: float = 2.0) -> dict[str,
         'buzzer_time_s': float(np.sum(dt[out])),
         'duration_s': float(vs['time_s'][-1] - t0),
         'states': int(vs['time_s'].size),
+        'mean_speed_mps': float(np.mean(vs['speed_mps'][keep_v])),
     }

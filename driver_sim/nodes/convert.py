@@ -19,6 +19,7 @@ from driver_sim.core.road import Road
 from driver_sim_msgs.msg import (
     DriverInternals,
     LateralError,
+    Pedals,
     SteerCommand,
     StepAck,
     TorqueDemand,
@@ -32,6 +33,7 @@ __all__ = [
     'ack',
     'driver_internals',
     'lateral_error',
+    'pedals',
     'pose',
     'road_from_msg',
     'road_markers',
@@ -167,6 +169,15 @@ def torque_demand(torque_nm: float, *, t_s: float) -> TorqueDemand:
     msg = TorqueDemand()
     msg.header.stamp = stamp(t_s)
     msg.column_torque_nm = float(torque_nm)
+    return msg
+
+
+def pedals(throttle_ratio: float, brake_ratio: float, *, stamp_msg: Time) -> Pedals:
+    """Pedals, stamped with the vehicle state they answer (a virtual driver's)."""
+    msg = Pedals()
+    msg.header.stamp = stamp_msg
+    msg.throttle_ratio = float(throttle_ratio)
+    msg.brake_ratio = float(brake_ratio)
     return msg
 
 

@@ -82,6 +82,9 @@ class VehicleDynamicsNode(Node):
             self, 'state_every_ticks', 1, 'publish vehicle_state every N integration steps '
             '(1 = every step; driver instants are always published)', low=1, high=1000)
         self._auto = declare(self, 'auto_start', True, 'start when a road arrives (standalone)')
+        self._await_pedals = declare(
+            self, 'await_pedals', False, 'accelerated free-speed trials: also wait for the '
+            "virtual driver's pedals at each driver instant")
         self._tick_on_input = declare(
             self, 'tick_on_input', True, 'real time, human wheel: run the step a wheel frame '
             'falls in at once instead of at the next timer tick')
@@ -107,7 +110,7 @@ class VehicleDynamicsNode(Node):
         self._roads: dict[int, object] = {}
         self._pending: TrialSetup | None = None
         self._rt_start: TrialSetup | None = None   # real time: start at the next tick
-        self._awaiting = False        # accelerated: steer of this instant not yet in
+        self._awaiting: set[str] = set()   # accelerated: inputs of this instant not yet in
         self._last_steer_wall: float | None = None
         self._stats = {'ticks': 0, 'overruns': 0, 'stale_ticks': 0, 'refused_steer': 0,
                        'stale_pedals': 0, 'trials': 0}
@@ -134,17 +137,24 @@ class VehicleDynamicsNode(Node):
         if (self._tick_on_input and self._mode == 'realtime'
                 and msg.source == SteerCommand.SOURCE_HUMAN and self._rt_start is None):
             self._catch_up(self._last_steer_wall, early=True)
-        if self._awaiting and self._loop.trial is not None:
-            expected = self._loop.trial.t0_s + self._loop.tick_index * self._loop.step_s
-            if abs(convert.seconds(msg.header.stamp) - expected) < 1e-6:
-                self._awaiting = False
-                self._advance()
+        self._arrived('steer', msg.header.stamp)
 
     def _on_pedals(self, msg: Pedals) -> None:
         if msg.stale:        # the bridge lost the pedals: hold the last values, count it
             self._stats['stale_pedals'] += 1
             return
         self._loop.set_pedals(msg.throttle_ratio, msg.brake_ratio)
+        self._arrived('pedals', msg.header.stamp)
+
+    def _arrived(self, what: str, stamp_msg: object) -> None:
+        """Accelerated: an input of the awaited instant is in; go on when all are."""
+        if what not in self._awaiting or self._loop.trial is None:
+            return
+        expected = self._loop.trial.t0_s + self._loop.tick_index * self._loop.step_s
+        if abs(convert.seconds(stamp_msg) - expected) < 1e-6:
+            self._awaiting.discard(what)
+            if not self._awaiting:
+                self._advance()
 
     def _on_road(self, msg: Road) -> None:
         self._roads = {msg.trial_index: convert.road_from_msg(msg)}
@@ -218,7 +228,11 @@ class VehicleDynamicsNode(Node):
             self._pub_sampled.publish(msg)
             if self._mode == 'accelerated':
                 self._pub_clock.publish(Clock(clock=msg.header.stamp))
-                self._awaiting = self._source == SteerCommand.SOURCE_VIRTUAL and not out.done
+                self._awaiting = set()
+                if self._source == SteerCommand.SOURCE_VIRTUAL and not out.done:
+                    free = self._loop.trial is not None and self._loop.trial.speed_mps <= 0.0
+                    self._awaiting = {'steer', 'pedals'} if free and self._await_pedals \
+                        else {'steer'}
         if out.tick % self._pose_every == 0:
             self._pub_pose.publish(convert.pose(out.state, t_s=out.t_s))
         if self._torque:

@@ -4,8 +4,11 @@
 Topics (relative): sub ``road``, ``trial`` (latched), ``vehicle_state_sampled`` (the states
 at driver instants); pub ``steer_cmd`` (SteerCommand, source VIRTUAL, stamped with the state
 it answers), ``driver_internals`` (preview offsets used, noise sample, LQR output),
-``step_ack`` (ready per trial), ``/diagnostics``. It sees only what a human sees: the road
-and the vehicle's motion; it computes its preview itself (section 3.4.2).
+``pedals`` (free-speed trials with ``speed_choice.enabled``, stamped likewise), ``step_ack``
+(ready per trial), ``/diagnostics``. It sees only what a human sees: the road and the
+vehicle's motion; it computes its preview itself (section 3.4.2). In a free-speed trial
+(speed 0) with speed choice it also drives the pedals and designs its steering for the
+speed it is doing (`core.speed_control.FreeSpeedDriver`).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from rclpy.node import Node
 
 from driver_sim.core.lqr_driver import LqrPreviewDriver
 from driver_sim.core.preview import preview_offsets
+from driver_sim.core.speed_control import FreeSpeedDriver
 from driver_sim.io.params_file import DRIVER_KEYS, virtual_driver_from_mapping
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
@@ -24,12 +28,14 @@ from driver_sim.nodes.common import (
     Diagnostics,
     declare,
     declare_clock_mode,
+    declare_speed_choice,
     declare_vehicle,
     run_node,
     stream_qos,
 )
 from driver_sim_msgs.msg import (
     DriverInternals,
+    Pedals,
     Road,
     SteerCommand,
     StepAck,
@@ -57,16 +63,19 @@ class VirtualDriverNode(Node):
         self._params, extra = virtual_driver_from_mapping(raw, source='virtual_driver params')
         self._seed, self._design_speed = extra['seed'], extra['design_speed_mps']
         self._vehicle = declare_vehicle(self)
+        self._speed_choice = declare_speed_choice(self)
         self._mode = declare_clock_mode(self)
         qos = stream_qos(self._mode)
         self._pub = self.create_publisher(SteerCommand, 'steer_cmd', qos)
+        self._pub_pedals = self.create_publisher(Pedals, 'pedals', qos)
         self._pub_int = self.create_publisher(DriverInternals, 'driver_internals', qos)
         self._ack = self.create_publisher(StepAck, ACK_TOPIC, ACK_QOS)
         self.create_subscription(Road, 'road', self._on_road, LATCHED_QOS)
         self.create_subscription(TrialEvent, 'trial', self._on_trial, LATCHED_QOS)
         self.create_subscription(VehicleState, 'vehicle_state_sampled', self._on_state, qos)
         self._road, self._trial_speed, self._trial = None, 0.0, -1
-        self._driver: LqrPreviewDriver | None = None
+        self._trial_of_speed = -1
+        self._driver: LqrPreviewDriver | FreeSpeedDriver | None = None
         self._speed = 0.0
         self._s_hint: float | None = None
         self._last_steer = 0.0
@@ -78,18 +87,29 @@ class VirtualDriverNode(Node):
         meta = convert.trial_from_msg(msg)
         if meta['event'] == 'start':
             self._trial_speed = meta['speed_mps']
+            self._trial_of_speed = meta['trial_index']
 
     def _on_road(self, msg: Road) -> None:
         self._road, self._trial = convert.road_from_msg(msg), msg.trial_index
         self._driver = None   # built at the first state: the speed is known then
         self._s_hint = None
+        if (self._speed_choice is not None and self._trial_of_speed == msg.trial_index
+                and self._trial_speed <= 0.0):   # free speed: design every band now
+            self._driver = self._build(0.0)
+            self._last_steer = 0.0
         self._ack.publish(convert.ack(node_name=self.get_name(), trial_index=msg.trial_index,
                                       tick=0, status='ready', t_s=0.0))
 
-    def _build(self, speed: float) -> LqrPreviewDriver:
+    def _build(self, speed: float) -> LqrPreviewDriver | FreeSpeedDriver:
         # one noise stream per trial, reproducible from the seed
         rng = np.random.default_rng([self._seed, self._trial])
         self._speed = speed
+        if self._speed_choice is not None and self._trial_speed <= 0.0:
+            drv = FreeSpeedDriver(self._params, self._speed_choice, self._road,
+                                  self._vehicle, rng=rng)
+            self.get_logger().info(f'{self._params.driver.model} choosing its speed, at most '
+                                   f'{drv.stable_speed_mps:g} m/s (steering stability)')
+            return drv
         self.get_logger().info(f'{self._params.driver.model} designed for {speed:g} m/s')
         return LqrPreviewDriver(self._params, speed, self._vehicle, rng=rng)
 
@@ -100,6 +120,9 @@ class VirtualDriverNode(Node):
             speed = self._design_speed or self._trial_speed or msg.speed_mps
             self._driver = self._build(speed)
             self._last_steer = 0.0
+        free = isinstance(self._driver, FreeSpeedDriver)
+        if free:
+            self._speed = self._driver.schedule(msg.speed_mps)
         period = self._params.driver.sample_period_s
         pv = preview_offsets(self._road, msg.x_m, msg.y_m, msg.yaw_rad, speed_mps=self._speed,
                              sample_period_s=period,
@@ -107,6 +130,9 @@ class VirtualDriverNode(Node):
                              s_hint_m=self._s_hint)
         self._s_hint = pv.s_p0_m + msg.speed_mps * period
         step = self._driver.steer(msg.lateral_velocity_mps, msg.yaw_rate_radps, pv.offsets_m)
+        if free:   # pedals first: in lock-step the vehicle waits for both
+            throttle, brake = self._driver.pedals(msg.speed_mps, pv.s_p0_m)
+            self._pub_pedals.publish(convert.pedals(throttle, brake, stamp_msg=msg.header.stamp))
         rate = (step.steer_wheel_angle_rad - self._last_steer) / period
         self._last_steer = step.steer_wheel_angle_rad
         self._pub.publish(convert.steer_command(step.steer_wheel_angle_rad, rate,

@@ -1,8 +1,12 @@
 # Odhams (2006) Table 5.1, session 7: subject 2, 3.5 m lane, 15 tracks of
 # 4 km at fixed speeds rising through the session (three tracks per speed), random roads
 # with chi_cut = 0.1 cycles/m, kappa = 5e-5, gamma = -2 (Table 5.1 caption); the first
-# 10 s of each track are warm-up (section 5.1.2). A human drives it in real time; run it
-# accelerated with a virtual driver with --steering virtual --clock accelerated.
+# 10 s of each track are warm-up (section 5.1.2). Track 16 is the free-speed track that
+# ended each session (section 5.1.2): the same width, speed on the pedals, "go as fast as
+# you can without leaving road, then keep constant speed". A human drives it in real time;
+# run the 15 fixed-speed tracks accelerated with a virtual driver with --steering virtual
+# --clock accelerated --trials 15 (track 16 too with --speed-choice
+# params/drivers/speed_choice_table_2_1.yaml).
 session: table5_1_session_07
 description: Table 5.1 session 7
 subject: '2'
@@ -28,3 +32,4 @@ trials:
   - {track: 13, speed_mps: 50.0, width_m: 3.5, road: {seed: 7013}}
   - {track: 14, speed_mps: 50.0, width_m: 3.5, road: {seed: 7014}}
   - {track: 15, speed_mps: 50.0, width_m: 3.5, road: {seed: 7015}}
+  - {track: 16, speed_mps: 0.0, width_m: 3.5, road: {seed: 7016}}

@@ -24,6 +24,7 @@ from driver_sim.core.speed_control import (
     scheduled_weights,
 )
 from driver_sim.core.stability import closed_loop_stability
+from driver_sim.core.vehicle_model import TABLE_A61_VEHICLE
 from driver_sim.errors import ConfigError, DriverSimWarning
 
 pytestmark = pytest.mark.filterwarnings(f'ignore::{DriverSimWarning.__module__}.'
@@ -144,3 +145,26 @@ def test_free_speed_bad_input() -> None:
         SpeedChoiceParams(weight_schedule=((20.0, -0.1, 5.0),))
     with pytest.raises(ConfigError, match='decel_mps2 must be > 0'):
         SpeedChoiceParams(decel_mps2=0.0)
+
+
+def test_speed_is_capped_where_the_steering_loop_would_lose_stability() -> None:
+    # On the neutral-steer vehicle of Table A.6.1 (chapter 2) the scheduled typical driver
+    # with 0.2 s delay is unstable at 45 m/s; the free-speed driver caps its target below
+    # the first unstable band and, so capped, stays on the road.
+    a61 = TABLE_A61_VEHICLE
+    params = SpeedChoiceParams(weight_schedule=TABLE_5_4_TYPICAL)
+    road = chapter2_experiment(rng=np.random.default_rng(5), widths_m=(4.2,),
+                               radii_m=(66.0, 262.0))
+    drv = FreeSpeedDriver(TYPICAL, params, road, a61)
+    assert 30.0 <= drv.stable_speed_mps < 45.0
+    q_y, q_theta = scheduled_weights(drv.stable_speed_mps + 1.0, TABLE_5_4_TYPICAL)
+    above = driver_gains(TYPICAL.driver.replace(q_y=q_y, q_theta=q_theta),
+                         drv.stable_speed_mps + 1.0, a61)
+    assert closed_loop_stability(above, loop_delay_steps=4,
+                                 vehicle=a61).spectral_radius >= 0.99
+    assert drv.profile.target_mps.max() == pytest.approx(drv.stable_speed_mps)
+    # the A.6.2 vehicle needs no cap up to 60 m/s
+    assert FreeSpeedDriver(TYPICAL, params, road).stable_speed_mps == params.max_speed_mps
+    res = simulate_free_speed(road, TYPICAL, params, rng=np.random.default_rng(0), vehicle=a61)
+    assert res.speed_mps.max() < drv.stable_speed_mps + 1.0
+    assert np.max(np.abs(res.lateral_error_m)) < 1.1       # (4.2 - 2) / 2

@@ -70,3 +70,31 @@ def test_bad_file_layout(tmp_path):
     p.write_text('mass_kg: 1.0\n')
     with pytest.raises(ConfigError, match='needs a ros__parameters'):
         params_for(p)
+
+
+def test_shipped_speed_choice_is_table_2_1_with_the_table_5_4_schedule():
+    from driver_sim.core.speed_choice import TABLE_2_1
+    from driver_sim.core.speed_control import TABLE_5_4_TYPICAL
+    from driver_sim.io.params_file import speed_choice_from_mapping
+
+    raw = params_for(PARAMS / 'drivers' / 'speed_choice_table_2_1.yaml')['speed_choice']
+    sc = speed_choice_from_mapping(raw, source='sc')
+    assert sc.coefficients == TABLE_2_1
+    assert sc.weight_schedule == TABLE_5_4_TYPICAL
+    assert speed_choice_from_mapping({**raw, 'enabled': False}, source='sc') is None
+    assert speed_choice_from_mapping(None, source='sc') is None
+
+
+@pytest.mark.parametrize('change, message', [
+    ({'weight_q_y': [0.14, 1]}, r'speed_choice.weight_q_y must be a list of floats, got '
+                                r'\[0.14, 1\]'),
+    ({'weight_q_y': [0.14]}, 'must have one length, got \\[2, 1, 2\\]'),
+    ({'decel_mps2': 3}, 'speed_choice.decel_mps2 must be a float, got 3; write 3.0'),
+    ({'brake_g': 0.3}, r'unknown key\(s\) brake_g; valid keys: enabled, a4_mps'),
+])
+def test_bad_speed_choice_names_the_key(change, message):
+    from driver_sim.io.params_file import speed_choice_from_mapping
+
+    raw = params_for(PARAMS / 'drivers' / 'speed_choice_table_2_1.yaml')['speed_choice']
+    with pytest.raises(ConfigError, match=message):
+        speed_choice_from_mapping({**raw, **change}, source='sc.yaml')
