@@ -17,8 +17,11 @@ __all__ = [
     'plot_gains',
     'plot_prediction',
     'plot_residual_psd',
+    'plot_speed_vs_radius',
+    'plot_speed_vs_width',
     'plot_weights_vs_speed',
     'plot_xi_vs_delay',
+    'save_speed_choice_figures',
 ]
 
 
@@ -184,3 +187,100 @@ def plot_gains(preview_times_s: np.ndarray, preview_gains: Sequence[np.ndarray],
     for k, lab in zip(preview_gains, labels, strict=True):
         ax.plot(preview_times_s, k, label=lab)
     return _finish(ax, 'preview time (s)', 'k_p (rad/m)')
+
+
+def _by(curves: Sequence[Any], key: str) -> dict[float, list[Any]]:
+    out: dict[float, list[Any]] = defaultdict(list)
+    for c in curves:
+        out[round(float(getattr(c, key)), 6)].append(c)
+    return dict(sorted(out.items()))
+
+
+def _fits_by_group(curves: Sequence[Any], model: str) -> dict[str, Any]:
+    from driver_sim.core.speed_choice import fit_speed_model
+    from driver_sim.errors import ConfigError
+
+    try:
+        return {f.group: f for f in fit_speed_model(curves, model)}
+    except ConfigError:      # too few curves to fit: the points alone
+        return {}
+
+
+def plot_speed_vs_radius(curves: Sequence[Any], *, model: str = 'reymond_radius',
+                         ax: Any = None) -> Any:
+    """Figures 2.9-2.11: mu(U_cc) vs R per width, with a radius model's fit per width."""
+    from driver_sim.core.speed_choice import SPEED_MODELS
+
+    ax = _axes(ax)
+    spec = SPEED_MODELS[model]
+    fits = _fits_by_group(curves, model)
+    for width, group in _by(curves, 'width_m').items():
+        r = np.array([c.radius_m for c in group])
+        u = np.array([c.mean_speed_mps for c in group])
+        line = ax.plot(r, u, 'o', label=f'W={width:g} m')[0]
+        fit = fits.get(f'width_m={width:g}')
+        if fit is not None:
+            rr = np.linspace(r.min(), r.max(), 100)
+            b = np.array([fit.coefficients[n] for n in spec.names])
+            ax.plot(rr, spec.to_speed(b, rr, np.full_like(rr, width), rr * 0.0), '--',
+                    color=line.get_color())
+    ax.set_title(f'speed vs radius, {model} (eq. {spec.equation})', fontsize=9)
+    return _finish(ax, 'radius R [m]', 'speed mu(U_cc) [m/s]')
+
+
+def plot_speed_vs_width(curves: Sequence[Any], *, model: str = 'bottoms',
+                        ax: Any = None) -> Any:
+    """Figures 2.12-2.15: mu(U_cc) vs W per radius, with a width model's fit per radius."""
+    from driver_sim.core.speed_choice import SPEED_MODELS
+
+    ax = _axes(ax)
+    spec = SPEED_MODELS[model]
+    fits = _fits_by_group(curves, model)
+    for radius, group in _by(curves, 'radius_m').items():
+        w = np.array([c.width_m for c in group])
+        u = np.array([c.mean_speed_mps for c in group])
+        line = ax.plot(w, u, 'o', label=f'R={radius:g} m')[0]
+        fit = fits.get(f'radius_m={radius:g}')
+        if fit is not None:
+            ww = np.linspace(w.min(), w.max(), 100)
+            b = np.array([fit.coefficients[n] for n in spec.names])
+            ax.plot(ww, spec.to_speed(b, np.full_like(ww, radius), ww, ww * 0.0), '--',
+                    color=line.get_color())
+    ax.set_title(f'speed vs width, {model} (eq. {spec.equation})', fontsize=9)
+    return _finish(ax, 'width W [m]', 'speed mu(U_cc) [m/s]')
+
+
+def save_speed_choice_figures(curves: Sequence[Any], out_dir: Any) -> list[Any]:
+    """Write the speed-vs-radius and speed-vs-width figures of `curves` as PNGs.
+
+    Parameters
+    ----------
+    curves : sequence of CurveObservation
+        From ``io.trial_curves``.
+    out_dir : str or Path
+        Created if missing.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from pathlib import Path
+
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, draw, model in (('speed_vs_radius_reymond.png', plot_speed_vs_radius,
+                               'reymond_radius'),
+                              ('speed_vs_radius_lct.png', plot_speed_vs_radius, 'lct_radius'),
+                              ('speed_vs_width_bottoms.png', plot_speed_vs_width, 'bottoms'),
+                              ('speed_vs_width_de_fazio.png', plot_speed_vs_width,
+                               'de_fazio')):
+        ax = draw(curves, model=model)
+        ax.figure.tight_layout()
+        ax.figure.savefig(out / name, dpi=110)
+        plt.close(ax.figure)
+        written.append(out / name)
+    return written

@@ -76,3 +76,39 @@ def test_every_command_has_help(command):
     r = subprocess.run([sys.executable, '-m', 'driver_sim.cli', command, '--help'],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and 'usage: driver-sim' in r.stdout
+
+
+@pytest.fixture(scope='module')
+def curve_bag(tmp_path_factory):
+    """A fixed-speed 25 m/s drive of one 180-degree curve, as ``simulate --out`` bags it."""
+    out = tmp_path_factory.mktemp('sc') / 'curve'
+    assert main(['simulate', '--road', 'curve_180', '--radius-m', '94', '--width-m', '3.2',
+                 '--straight-m', '300', '--speed-mps', '25', '--duration-s', '30',
+                 '--delay-s', '0.2', '--out', str(out), '--json']) == 0
+    return out
+
+
+def test_speed_choice_reduces_a_bag_to_its_curves(capsys, curve_bag, tmp_path):
+    capsys.readouterr()
+    d = _json(capsys, ['speed-choice', str(curve_bag), '--json', '--plot',
+                       str(tmp_path / 'figs')])
+    (c,) = d['curves']
+    assert c['radius_m'] == pytest.approx(94.0) and c['width_m'] == 3.2
+    assert c['mean_speed_mps'] == pytest.approx(25.0)
+    assert c['lateral_accel_mps2'] == pytest.approx(25.0 ** 2 / 94.0, rel=0.02)
+    assert 0.2 < c['p95_lateral_error_m'] < 1.0      # G_I {0.05, 5} cuts the corner
+    assert all(f == [] for f in d['fits'].values())       # one curve fits no model
+    assert len(d['figures']) == 4 and all((tmp_path / 'figs').glob('*.png'))
+
+
+def test_speed_choice_bad_input_is_one_line_and_exit_2(capsys, curve_bag, tmp_path):
+    assert main(['speed-choice', str(curve_bag), '--models', 'taragin']) == 2
+    assert "unknown speed-choice model(s) taragin; valid: surface" in capsys.readouterr().err
+    rnd = tmp_path / 'rnd'
+    assert main(['simulate', '--road', 'random', '--length-m', '900', '--duration-s', '20',
+                 '--out', str(rnd)]) == 0
+    capsys.readouterr()
+    assert main(['speed-choice', str(rnd)]) == 2
+    assert 'no constant-radius curves in the bags given' in capsys.readouterr().err
+    assert main(['speed-choice', str(tmp_path / 'missing')]) == 2
+    assert 'does not exist' in capsys.readouterr().err

@@ -28,6 +28,7 @@ COMMANDS = {
     'results': ('results', 'export or show a results store'),
     'validate': ('validate', 'reproduce the chapter-4 validation against Table 4.2'),
     'report': ('report', 'figures and an HTML index of a results store'),
+    'speed-choice': ('speed_choice', 'fit the chapter-2 speed-choice models to curve trials'),
     'demo': ('demo', 'the main job: run the demo session and summarise it'),
 }
 

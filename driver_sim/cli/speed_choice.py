@@ -1,0 +1,132 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Fit the chapter-2 speed-choice models to free-speed trials (Odhams 2006, Tables 2.1-2.10).
+
+Each bag's constant-radius curves become one observation each (mean speed, lateral
+acceleration, lateral errors: section 2.2); the curves of all bags given are pooled and
+every model of ``core.speed_choice`` is fitted, per width or radius where the thesis does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import warnings
+from pathlib import Path
+from typing import Any
+
+from driver_sim.cli.common import emit
+from driver_sim.core.speed_choice import (
+    SPEED_MODELS,
+    CurveObservation,
+    fit_speed_model,
+    prediction_errors,
+    risk_percentiles,
+)
+from driver_sim.errors import ConfigError, DriverSimWarning
+from driver_sim.io.trial_curves import trial_curves
+from driver_sim.offline.batch import expand_bags
+
+__all__ = ['add_arguments', 'run']
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of ``driver-sim speed-choice``."""
+    p.add_argument('bags', nargs='+', metavar='BAG_OR_DIR',
+                   help='free-speed trial bags, or directories holding them')
+    p.add_argument('--models', default='all',
+                   help=f'comma-separated, or all (default): {", ".join(SPEED_MODELS)}')
+    p.add_argument('--csv', metavar='FILE', default=None,
+                   help='write one row per curve (radius_m, width_m, mean_speed_mps, ...)')
+    p.add_argument('--plot', metavar='DIR', default=None,
+                   help='write Figures 2.6/2.9/2.13-style PNGs (needs matplotlib)')
+    p.add_argument('--json', action='store_true', help='one JSON object')
+
+
+def _models(text: str) -> list[str]:
+    names = list(SPEED_MODELS) if text == 'all' else [m.strip() for m in text.split(',')]
+    bad = [m for m in names if m not in SPEED_MODELS]
+    if bad:
+        raise ConfigError(f'unknown speed-choice model(s) {", ".join(bad)}; valid: '
+                          f'{", ".join(SPEED_MODELS)} or all')
+    return names
+
+
+def _curve_row(bag: Path, c: CurveObservation) -> dict[str, Any]:
+    return {'bag': str(bag), 'radius_m': c.radius_m, 'width_m': c.width_m,
+            'direction': c.direction, 's_start_m': c.s_start_m, 's_end_m': c.s_end_m,
+            'mean_speed_mps': c.mean_speed_mps, 'lateral_accel_mps2': c.lateral_accel_mps2,
+            'p95_lateral_error_m': c.lateral_error_percentile_m(95.0),
+            'samples': int(c.lateral_error_m.size)}
+
+
+def run(args: argparse.Namespace) -> int:
+    """Reduce the bags, fit the models, print the tables."""
+    models = _models(args.models)
+    curves: list[CurveObservation] = []
+    rows: list[dict[str, Any]] = []
+    for bag in expand_bags(args.bags):
+        for c in trial_curves(bag):
+            curves.append(c)
+            rows.append(_curve_row(bag, c))
+    if not curves:
+        raise ConfigError('no constant-radius curves in the bags given; speed choice is '
+                          'analysed on curve roads (kind: chapter2 or curve_180)')
+    speeds = [c.mean_speed_mps for c in curves]
+    if len(curves) > 1 and max(speeds) - min(speeds) < 0.1:
+        warnings.warn(f'every curve was driven at {speeds[0]:.1f} m/s: these look like '
+                      'fixed-speed trials, and speed-choice models need the speed the driver '
+                      'chose (speed_mps: 0)', DriverSimWarning, stacklevel=1)
+    fits = {m: [_fit_dict(f) for f in _fits(curves, m)] for m in models}
+    out: dict[str, Any] = {'curves': rows, 'fits': fits}
+    if len(curves) >= 5 and all(c.lateral_error_m.size for c in curves):
+        out['risk_percentiles'] = {str(w): v for w, v in risk_percentiles(curves).items()}
+        out['prediction_errors'] = prediction_errors(curves)
+    if args.csv:
+        with open(args.csv, 'w', newline='') as fh:
+            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    if args.plot:
+        from driver_sim.plotting import save_speed_choice_figures
+
+        out['figures'] = [str(p) for p in save_speed_choice_figures(curves, args.plot)]
+    emit(out, as_json=args.json, text=_text(out))
+    return 0
+
+
+def _fits(curves: list[CurveObservation], model: str) -> list[Any]:
+    try:
+        return fit_speed_model(curves, model)
+    except ConfigError:     # too few curves for this model's groups: say so in the table
+        return []
+
+
+def _fit_dict(f: Any) -> dict[str, Any]:
+    return {'model': f.model, 'equation': f.equation, 'group': f.group,
+            'coefficients': f.coefficients, 'r2': f.r2, 'n_curves': f.n_curves,
+            'rms_speed_error_mps': f.rms_speed_error_mps}
+
+
+def _text(out: dict[str, Any]) -> str:
+    lines = [f"{len(out['curves'])} curves", '   R [m]  W [m]  mu(U_cc) [m/s]  Gamma_cc '
+             '[m/s^2]  p95 |e| [m]']
+    for r in out['curves']:
+        lines.append(f"  {r['radius_m']:6.0f}  {r['width_m']:5.1f}  {r['mean_speed_mps']:14.2f}"
+                     f"  {r['lateral_accel_mps2']:16.2f}  {r['p95_lateral_error_m']:11.3f}")
+    for model, fits in out['fits'].items():
+        if not fits:
+            lines.append(f'{model}: too few curves per group')
+            continue
+        lines.append(f"{model} (eq. {fits[0]['equation']}):")
+        for f in fits:
+            coef = ', '.join(f'{k}={v:.4g}' for k, v in f['coefficients'].items())
+            r2 = 'r2 n/a' if f['r2'] is None else f"r2={f['r2']:.2f}"
+            lines.append(f"  {f['group']:>14}: {coef}; {r2}, RMS speed error "
+                         f"{f['rms_speed_error_mps']:.2f} m/s")
+    if 'risk_percentiles' in out:
+        lam = ', '.join(f'W={w}: {v:.0f}%' for w, v in out['risk_percentiles'].items())
+        lines.append(f'within (W - W_v)/2 (eq. 2.7, Figure 2.27): {lam}')
+        for name, e in out['prediction_errors'].items():
+            lines.append(f"prediction error {name}: mean {e['mean_mps']:.2f}, std "
+                         f"{e['std_mps']:.2f} m/s (Table 2.10)")
+    return '\n'.join(lines)
