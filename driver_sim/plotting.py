@@ -206,48 +206,43 @@ def _fits_by_group(curves: Sequence[Any], model: str) -> dict[str, Any]:
         return {}
 
 
-def plot_speed_vs_radius(curves: Sequence[Any], *, model: str = 'reymond_radius',
-                         ax: Any = None) -> Any:
-    """Figures 2.9-2.11: mu(U_cc) vs R per width, with a radius model's fit per width."""
+def _plot_speed(curves: Sequence[Any], model: str, x: str, ax: Any) -> Any:
+    """mu(U_cc) against `x` ('radius_m' or 'width_m'), one series per value of the other,
+    with `model`'s fit to each series where it has one."""
     from driver_sim.core.speed_choice import SPEED_MODELS
 
     ax = _axes(ax)
     spec = SPEED_MODELS[model]
     fits = _fits_by_group(curves, model)
-    for width, group in _by(curves, 'width_m').items():
-        r = np.array([c.radius_m for c in group])
+    other = 'width_m' if x == 'radius_m' else 'radius_m'
+    symbol = {'radius_m': 'R', 'width_m': 'W'}
+    for value, group in _by(curves, other).items():
+        xs = np.array([getattr(c, x) for c in group])
         u = np.array([c.mean_speed_mps for c in group])
-        line = ax.plot(r, u, 'o', label=f'W={width:g} m')[0]
-        fit = fits.get(f'width_m={width:g}')
+        line = ax.plot(xs, u, 'o', label=f'{symbol[other]}={value:g} m')[0]
+        fit = fits.get(f'{other}={value:g}')
         if fit is not None:
-            rr = np.linspace(r.min(), r.max(), 100)
+            grid = np.linspace(xs.min(), xs.max(), 100)
+            fixed = np.full_like(grid, value)
+            radius, width = (grid, fixed) if x == 'radius_m' else (fixed, grid)
             b = np.array([fit.coefficients[n] for n in spec.names])
-            ax.plot(rr, spec.to_speed(b, rr, np.full_like(rr, width), rr * 0.0), '--',
+            ax.plot(grid, spec.to_speed(b, radius, width, grid * 0.0), '--',
                     color=line.get_color())
-    ax.set_title(f'speed vs radius, {model} (eq. {spec.equation})', fontsize=9)
-    return _finish(ax, 'radius R [m]', 'speed mu(U_cc) [m/s]')
+    noun = x.removesuffix('_m')
+    ax.set_title(f'speed vs {noun}, {model} (eq. {spec.equation})', fontsize=9)
+    return _finish(ax, f'{noun} {symbol[x]} [m]', 'speed mu(U_cc) [m/s]')
+
+
+def plot_speed_vs_radius(curves: Sequence[Any], *, model: str = 'reymond_radius',
+                         ax: Any = None) -> Any:
+    """Figures 2.9-2.11: mu(U_cc) vs R per width, with a radius model's fit per width."""
+    return _plot_speed(curves, model, 'radius_m', ax)
 
 
 def plot_speed_vs_width(curves: Sequence[Any], *, model: str = 'bottoms',
                         ax: Any = None) -> Any:
     """Figures 2.12-2.15: mu(U_cc) vs W per radius, with a width model's fit per radius."""
-    from driver_sim.core.speed_choice import SPEED_MODELS
-
-    ax = _axes(ax)
-    spec = SPEED_MODELS[model]
-    fits = _fits_by_group(curves, model)
-    for radius, group in _by(curves, 'radius_m').items():
-        w = np.array([c.width_m for c in group])
-        u = np.array([c.mean_speed_mps for c in group])
-        line = ax.plot(w, u, 'o', label=f'R={radius:g} m')[0]
-        fit = fits.get(f'radius_m={radius:g}')
-        if fit is not None:
-            ww = np.linspace(w.min(), w.max(), 100)
-            b = np.array([fit.coefficients[n] for n in spec.names])
-            ax.plot(ww, spec.to_speed(b, np.full_like(ww, radius), ww, ww * 0.0), '--',
-                    color=line.get_color())
-    ax.set_title(f'speed vs width, {model} (eq. {spec.equation})', fontsize=9)
-    return _finish(ax, 'width W [m]', 'speed mu(U_cc) [m/s]')
+    return _plot_speed(curves, model, 'width_m', ax)
 
 
 def save_speed_choice_figures(curves: Sequence[Any], out_dir: Any) -> list[Any]:
