@@ -1,0 +1,303 @@
+# SPDX-License-Identifier: Apache-2.0
+"""When the vehicle steps, without ROS: real time on the wall clock, or lock-step.
+
+vehicle_dynamics feeds every input and clock event to a `VehicleScheduler` and publishes the
+`Output`s it returns. The scheduler owns the trial's `VehicleLoop` and decides:
+
+* **which steering source** is accepted (one at a time; others are refused and counted);
+* **real time** (a human drives; the vehicle never waits): the steps due by the wall clock
+  are run at each timer callback, catching up after a hiccup (an overrun); with
+  ``tick_on_input`` a human's wheel frame runs the step it falls in at once and, while
+  frames flow, the timer keeps one step behind; inputs older than their timeout are stale;
+* **lock-step** (accelerated): at each driver instant the vehicle waits for the inputs of
+  that instant (the virtual driver's steer, and its pedals in free-speed trials) and for
+  the monitor's and recorder's acknowledgements, then runs as fast as it can.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from driver_sim.core.road import Road
+from driver_sim.errors import ConfigError
+from driver_sim.sim.lockstep import LockStepGate
+from driver_sim.sim.vehicle_loop import Tick, TrialSetup, VehicleLoop
+
+__all__ = ['STEER_SOURCES', 'Output', 'SchedulerParams', 'VehicleScheduler']
+
+#: Steering sources, as the SteerCommand message names them.
+STEER_SOURCES = ('human', 'virtual')
+
+#: At most this many steps per real-time callback (a long stall is not replayed at once).
+_MAX_CATCH_UP = 50
+
+
+@dataclass(frozen=True, slots=True)
+class Output:
+    """One integration step to publish.
+
+    Attributes
+    ----------
+    tick : Tick
+        The step.
+    trial_index : int
+        Its trial.
+    stale : bool
+        Real time: the active source's input was older than its timeout.
+    state : bool
+        Publish ``vehicle_state`` (every ``state_every`` ticks, driver instants, the end),
+        and ``torque_demand`` with it.
+    sampled : bool
+        A driver instant (or the end): ``vehicle_state_sampled`` (and ``/clock`` in
+        lock-step).
+    pose : bool
+        Publish ``vehicle_pose`` (only with a state).
+    """
+
+    tick: Tick
+    trial_index: int
+    stale: bool
+    state: bool
+    sampled: bool
+    pose: bool
+
+
+@dataclass(frozen=True, slots=True)
+class SchedulerParams:
+    """How the vehicle node schedules its steps (its ROS parameters).
+
+    Attributes
+    ----------
+    lockstep : bool
+        Accelerated lock-step (else real time).
+    source : str
+        Initially active steering source, one of `STEER_SOURCES`.
+    timeouts_s : dict
+        source -> input age after which it is stale [s] (real time).
+    state_every : int
+        Publish every N-th state (driver instants always).
+    pose_every : int
+        Publish every N-th pose.
+    tick_on_input : bool
+        Real time, human wheel: a frame runs the step it falls in at once.
+    await_pedals : bool
+        Lock-step free-speed trials: also wait for the pedals of each instant.
+    auto_start : bool
+        Start a trial when a road arrives with no trial event (standalone use).
+    fixed_speed_mps : float
+        The auto-started trial's speed (0: pedals).
+    """
+
+    lockstep: bool = False
+    source: str = 'virtual'
+    timeouts_s: dict[str, float] = field(default_factory=lambda: {'human': 0.02,
+                                                                   'virtual': 0.12})
+    state_every: int = 1
+    pose_every: int = 10
+    tick_on_input: bool = True
+    await_pedals: bool = False
+    auto_start: bool = True
+    fixed_speed_mps: float = 20.0
+
+    def __post_init__(self) -> None:
+        if self.source not in STEER_SOURCES:
+            raise ConfigError(f'steer_source must be one of {list(STEER_SOURCES)}, got '
+                              f'{self.source!r}')
+
+
+class VehicleScheduler:
+    """Decide when `loop` steps; every ``on_*`` returns the steps to publish, in order.
+
+    Parameters
+    ----------
+    loop : VehicleLoop
+        The trial integrator.
+    gate : LockStepGate
+        Who must be ready / acknowledge.
+    params : SchedulerParams
+        Scheduling options.
+    """
+
+    def __init__(self, loop: VehicleLoop, gate: LockStepGate, params: SchedulerParams) -> None:
+        if loop.steps_per_sample % params.state_every:
+            raise ConfigError(f'state_every_ticks ({params.state_every}) must divide the '
+                              f'{loop.steps_per_sample} steps of a driver period')
+        self.loop, self.gate, self.params = loop, gate, params
+        self.source = params.source
+        self._auto = params.auto_start
+        self._roads: dict[int, Road] = {}
+        self._pending: TrialSetup | None = None
+        self._rt_start: TrialSetup | None = None    # real time: start at the next tick
+        self._awaiting: set[str] = set()             # lock-step: inputs not yet in
+        self._last_input_s: float | None = None
+        self.stats = {'ticks': 0, 'overruns': 0, 'stale_ticks': 0, 'refused_steer': 0,
+                      'stale_pedals': 0, 'trials': 0}
+
+    # -- inputs -----------------------------------------------------------------------
+    def on_steer(self, source: str, angle_rad: float, rate_radps: float, *, stamp_s: float,
+                 stale: bool, now_s: float) -> list[Output] | None:
+        """A steer command; None if refused (not the active source)."""
+        if source != self.source:
+            self.stats['refused_steer'] += 1
+            return None
+        if stale:       # the source lost its own input: keep holding the last angle
+            return []
+        self.loop.set_steer(angle_rad, rate_radps)
+        self._last_input_s = now_s
+        out: list[Output] = []
+        if (self.params.tick_on_input and not self.params.lockstep and source == 'human'
+                and self._rt_start is None):
+            out += self._catch_up(now_s, early=True)
+        return out + self._arrived('steer', stamp_s, now_s)
+
+    def on_pedals(self, throttle_ratio: float, brake_ratio: float, *, stamp_s: float,
+                  stale: bool, now_s: float) -> list[Output]:
+        """Pedal positions (stale ones are held and counted)."""
+        if stale:
+            self.stats['stale_pedals'] += 1
+            return []
+        self.loop.set_pedals(throttle_ratio, brake_ratio)
+        return self._arrived('pedals', stamp_s, now_s)
+
+    def _arrived(self, what: str, stamp_s: float, now_s: float) -> list[Output]:
+        """Lock-step: an input of the awaited instant is in; go on when all are."""
+        if what not in self._awaiting or self.loop.trial is None:
+            return []
+        expected = self.loop.trial.t0_s + self.loop.tick_index * self.loop.step_s
+        if abs(stamp_s - expected) >= 1e-6:
+            return []
+        self._awaiting.discard(what)
+        return [] if self._awaiting else self._advance(now_s)
+
+    def on_road(self, trial_index: int, road: Road, *, now_s: float) -> list[Output]:
+        """The road of a trial (latched)."""
+        self._roads = {trial_index: road}
+        if self._auto and self._pending is None and self.loop.trial is None:
+            self._pending = TrialSetup(trial_index, now_s, self.params.fixed_speed_mps, 20.0,
+                                       0.0)
+            self.gate.reset(trial_index)
+        return self._try_start(now_s)
+
+    def on_trial(self, event: str, setup: TrialSetup, *, now_s: float) -> list[Output]:
+        """A trial event: ``start`` (with its setup; real time re-stamps t0) or ``end``."""
+        self._auto = False
+        if event == 'end':
+            self.loop.stop()
+            self._pending = None
+            return []
+        if not self.params.lockstep:
+            setup = TrialSetup(setup.index, now_s, setup.speed_mps, setup.initial_speed_mps,
+                               setup.duration_s)
+        self._pending = setup
+        self.gate.reset(setup.index)
+        return self._try_start(now_s)
+
+    def on_ack(self, node: str, trial_index: int, tick: int, status: str, *,
+               now_s: float) -> list[Output]:
+        """A StepAck."""
+        self.gate.on_ack(node, trial_index, tick, status)
+        if self._pending is not None:
+            return self._try_start(now_s)
+        if self.params.lockstep and not self._awaiting:
+            return self._advance(now_s)
+        return []
+
+    def select_source(self, source: str) -> None:
+        """Make `source` the only accepted steering source."""
+        if source not in STEER_SOURCES:
+            raise ConfigError(f'unknown steering source {source!r}; valid: '
+                              f'{list(STEER_SOURCES)}')
+        self.source = source
+
+    @property
+    def waiting_for(self) -> tuple[str, ...]:
+        """Nodes a pending trial still waits for (diagnostics)."""
+        return self.gate.missing() if self._pending else ()
+
+    # -- the loop ---------------------------------------------------------------------
+    def _try_start(self, now_s: float) -> list[Output]:
+        p = self._pending
+        if p is None or p.index not in self._roads or not self.gate.all_ready():
+            return []
+        self._pending = None
+        self.stats['trials'] += 1
+        self._last_input_s = None
+        if not self.params.lockstep:      # tick 0 at the next timer callback (its phase)
+            self._rt_start = p
+            return []
+        return [self._output(self.loop.start(p, self._roads[p.index]), now_s),
+                *self._advance(now_s)]
+
+    def _output(self, tick: Tick, now_s: float) -> Output:
+        p = self.params
+        trial = self.loop.trial.index if self.loop.trial else 0
+        stale = not p.lockstep and (     # lock-step never runs without its input
+            self._last_input_s is None or now_s - self._last_input_s > p.timeouts_s[self.source])
+        if stale and tick.tick > 0:
+            self.stats['stale_ticks'] += 1
+        self.stats['ticks'] += 1
+        sampled = tick.sample or tick.done
+        if sampled and p.lockstep:
+            self._awaiting = set()
+            if self.source == 'virtual' and not tick.done:
+                free = self.loop.trial is not None and self.loop.trial.speed_mps <= 0.0
+                self._awaiting = {'steer', 'pedals'} if free and p.await_pedals else {'steer'}
+        if tick.done:
+            self.loop.stop()
+        state = sampled or tick.tick % p.state_every == 0
+        return Output(tick, trial, stale, state, sampled,
+                      state and tick.tick % p.pose_every == 0)
+
+    def _advance(self, now_s: float) -> list[Output]:
+        """Lock-step: run until the next instant that needs the driver or the acks."""
+        n = self.loop.steps_per_sample
+        out = []
+        while self.loop.running and not self._awaiting:
+            k = self.loop.tick_index
+            if k % n == 0 and not self.gate.acked_through(k - n):
+                break
+            out.append(self._output(self.loop.tick(), now_s))
+        return out
+
+    def on_timer(self, now_s: float) -> list[Output]:
+        """Real time: integrate every step that is due, catching up after a hiccup.
+
+        Tick 0 is stamped at a timer callback, so later callbacks fall half a step away from
+        the tick boundaries and timer jitter below h/2 never changes the count.
+        """
+        if self._rt_start is not None:
+            p, self._rt_start = self._rt_start, None
+            return [self._output(self.loop.start(
+                TrialSetup(p.index, now_s, p.speed_mps, p.initial_speed_mps, p.duration_s),
+                self._roads[p.index]), now_s)]
+        return self._catch_up(now_s, early=False)
+
+    def _catch_up(self, now_s: float, *, early: bool) -> list[Output]:
+        """Integrate the steps due by `now_s` (`early`: also the one `now_s` falls in).
+
+        With ``tick_on_input`` the human's wheel frames drive the steps: each frame runs the
+        step it falls in at once, so its angle reaches the published state without waiting
+        up to one step for the timer, and while frames flow the timer keeps one step behind
+        so as not to take their steps. When the frames stop, the timer keeps real time.
+        """
+        trial = self.loop.trial
+        if trial is None or not self.loop.running:
+            return []
+        n = (now_s - trial.t0_s) / self.loop.step_s
+        flowing = (self.params.tick_on_input and self.source == 'human'
+                   and self._last_input_s is not None
+                   and now_s - self._last_input_s < 2.0 * self.loop.step_s)
+        if early:
+            target = math.floor(n) + 1
+        else:
+            target = math.floor(n) - 1 if flowing else int(n + 0.5)
+        due = target - self.loop.tick_index
+        if due > 1 and not early:
+            self.stats['overruns'] += 1
+        out = []
+        for _ in range(min(due, _MAX_CATCH_UP)):
+            if not self.loop.running:
+                break
+            out.append(self._output(self.loop.tick(), now_s))
+        return out

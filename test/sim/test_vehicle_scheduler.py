@@ -1,0 +1,111 @@
+# SPDX-License-Identifier: Apache-2.0
+"""When the vehicle steps: lock-step gating, real-time catch-up, arbitration (no ROS)."""
+
+from __future__ import annotations
+
+import pytest
+
+from driver_sim.core.road_generators import straight_road
+from driver_sim.core.vehicle_model import DEFAULT_VEHICLE
+from driver_sim.errors import ConfigError
+from driver_sim.sim.lockstep import LockStepGate
+from driver_sim.sim.vehicle_loop import TrialSetup, VehicleLoop
+from driver_sim.sim.vehicle_scheduler import SchedulerParams, VehicleScheduler
+
+H, T = 0.002, 0.05          # 500 Hz integration, 20 Hz driver: 25 steps per instant
+ROAD = straight_road(2000.0, 3.5)
+
+
+def _scheduler(**kw) -> VehicleScheduler:
+    lockstep = kw.pop('lockstep', True)
+    gate = LockStepGate(('virtual_driver', 'recorder') if lockstep else (),
+                        ('recorder',) if lockstep else ())
+    params = SchedulerParams(lockstep=lockstep, auto_start=False, state_every=5, **kw)
+    return VehicleScheduler(VehicleLoop(DEFAULT_VEHICLE, H, T), gate, params)
+
+
+def _start(s: VehicleScheduler, *, speed: float = 20.0, duration: float = 1.0) -> list:
+    out = s.on_road(0, ROAD, now_s=0.0)
+    out += s.on_trial('start', TrialSetup(0, 10.0, speed, 20.0, duration), now_s=0.0)
+    for node in ('virtual_driver', 'recorder'):
+        out += s.on_ack(node, 0, 0, 'ready', now_s=0.0)
+    return out
+
+
+def test_lock_step_waits_for_the_steer_of_each_instant_and_the_acks():
+    s = _scheduler()
+    out = _start(s)
+    assert [o.tick.tick for o in out] == [0]                 # waits for the steer of t0
+    assert out[0].sampled and out[0].state and not out[0].stale
+    assert s.on_steer('virtual', 0.1, 0.0, stamp_s=10.0 + T, stale=False, now_s=0.0) == []
+    out = s.on_steer('virtual', 0.1, 0.0, stamp_s=10.0, stale=False, now_s=0.0)
+    assert [o.tick.tick for o in out] == list(range(1, 26))  # one driver period
+    assert [o.tick.tick for o in out if o.state] == [5, 10, 15, 20, 25]
+    assert out[-1].sampled and out[-1].tick.steer_rad == 0.1
+    # the recorder has not acknowledged tick 0 yet: instant 25 is published, 26 waits
+    out = s.on_steer('virtual', 0.2, 0.0, stamp_s=10.0 + T, stale=False, now_s=0.0)
+    assert out == []
+    out = s.on_ack('recorder', 0, 0, 'step', now_s=0.0)
+    assert [o.tick.tick for o in out] == list(range(26, 51))
+
+
+def test_lock_step_free_speed_also_waits_for_the_pedals():
+    s = _scheduler(await_pedals=True)
+    _start(s, speed=0.0)
+    assert s.on_steer('virtual', 0.0, 0.0, stamp_s=10.0, stale=False, now_s=0.0) == []
+    out = s.on_pedals(1.0, 0.0, stamp_s=10.0, stale=False, now_s=0.0)
+    assert len(out) == 25 and out[-1].tick.throttle == 1.0
+    assert out[-1].tick.state[5] > 20.0                      # the throttle took effect
+
+
+def test_a_second_source_is_refused_and_counted():
+    s = _scheduler()
+    _start(s)
+    assert s.on_steer('human', 0.5, 0.0, stamp_s=10.0, stale=False, now_s=0.0) is None
+    assert s.stats['refused_steer'] == 1
+    s.select_source('human')
+    assert s.on_steer('virtual', 0.5, 0.0, stamp_s=10.0, stale=False, now_s=0.0) is None
+    with pytest.raises(ConfigError, match="unknown steering source 'wheel'"):
+        s.select_source('wheel')
+
+
+def test_real_time_runs_the_due_steps_and_counts_overruns():
+    s = _scheduler(lockstep=False, source='virtual', tick_on_input=False)
+    assert _start(s) == []                     # tick 0 comes at the next timer callback
+    (first,) = s.on_timer(100.0)
+    assert first.tick.tick == 0 and first.tick.t_s == 100.0 and first.stale
+    s.on_steer('virtual', 0.1, 0.0, stamp_s=0.0, stale=False, now_s=100.0)
+    out = s.on_timer(100.0 + 1.5 * H)          # half a step after the tick-1 boundary ...
+    assert [o.tick.tick for o in out] == [1, 2] and s.stats['overruns'] == 1
+    assert not out[-1].stale                   # input 3 ms old, timeout 120 ms
+    out = s.on_timer(100.0 + 0.5)              # a 0.5 s stall: at most 50 steps replayed
+    assert len(out) == 50 and out[-1].stale and s.stats['overruns'] == 2
+
+
+def test_a_human_wheel_frame_runs_its_step_at_once():
+    s = _scheduler(lockstep=False, source='human')
+    _start(s)
+    s.on_timer(100.0)
+    out = s.on_steer('human', 0.3, 0.0, stamp_s=0.0, stale=False, now_s=100.0 + 0.4 * H)
+    assert [o.tick.tick for o in out] == [1] and out[0].tick.steer_rad == 0.3
+    # while frames flow the timer stays one step behind them
+    assert s.on_timer(100.0 + 1.5 * H) == []
+
+
+def test_the_trial_ends_on_its_last_tick_and_on_an_end_event():
+    s = _scheduler()
+    _start(s, duration=T)
+    out = s.on_steer('virtual', 0.0, 0.0, stamp_s=10.0, stale=False, now_s=0.0)
+    assert out[-1].tick.done and out[-1].sampled and not s.loop.running
+    s2 = _scheduler()
+    _start(s2)
+    s2.on_trial('end', TrialSetup(0, 0.0, 0.0, 0.0, 0.0), now_s=0.0)
+    assert s2.on_steer('virtual', 0.0, 0.0, stamp_s=10.0, stale=False, now_s=0.0) == []
+
+
+def test_state_decimation_must_divide_the_driver_period():
+    with pytest.raises(ConfigError, match=r'state_every_ticks \(7\) must divide the 25'):
+        VehicleScheduler(VehicleLoop(DEFAULT_VEHICLE, H, T), LockStepGate(()),
+                         SchedulerParams(state_every=7))
+    with pytest.raises(ConfigError, match="steer_source must be one of"):
+        SchedulerParams(source='joystick')
