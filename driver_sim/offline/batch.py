@@ -26,7 +26,8 @@ from typing import Any
 from driver_sim.errors import ConfigError, DriverSimError
 from driver_sim.io.results_store import ResultsStore, fit_row
 
-__all__ = ['BatchSummary', 'FitJob', 'expand_bags', 'make_jobs', 'run_batch', 'run_job']
+__all__ = ['BatchSummary', 'FitJob', 'expand_bags', 'make_jobs', 'run_batch', 'run_job',
+           'split_free_speed']
 
 #: Environment for worker processes: one BLAS thread each (the fits are small products).
 SINGLE_THREAD_ENV = {'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1',
@@ -111,6 +112,23 @@ def expand_bags(paths: Iterable[str | Path]) -> list[Path]:
             raise ConfigError(f'{p} holds no bags (no .mcap, .db3 or metadata.yaml below it)')
         out.extend(found)
     return list(dict.fromkeys(out))
+
+
+def split_free_speed(bags: Iterable[Path]) -> tuple[list[Path], list[Path]]:
+    """(fixed-speed bags, free-speed bags): a free-speed trial (``speed_mps`` 0 in its
+    metadata, e.g. track 16 of a Table 5.1 session) has no single U to identify a driver
+    at; it belongs to ``driver-sim speed-choice``. Bags whose metadata cannot be read stay
+    with the first list, so that they become error rows naming the problem."""
+    from driver_sim.io.bag import read_bag_metadata
+
+    fixed, free = [], []
+    for bag in bags:
+        try:
+            speed = read_bag_metadata(bag).trial.get('speed_mps')
+        except (DriverSimError, ValueError):
+            speed = None
+        (free if speed is not None and float(speed) <= 0.0 else fixed).append(bag)
+    return fixed, free
 
 
 def parse_delays(text: str) -> tuple[float, ...]:
@@ -289,7 +307,13 @@ def run_batch(jobs: Sequence[FitJob], store: ResultsStore, *, workers: int = 0,
 def _run_local(todo: list[FitJob], workers: int,
                record: Callable[[list[dict[str, Any]]], None],
                job_fn: Callable[[FitJob], list[dict[str, Any]]]) -> int:
-    """Process pool; a crashed worker loses only its own job (retried once, then an error)."""
+    """Process pool; a crashed worker loses only its own job.
+
+    When a worker dies the pool breaks and every job still running in it fails with it, so
+    it cannot tell whose crash it was. Those jobs are run again one by one, each in a fresh
+    process of its own: a job that crashes there is the culprit (an error row), the others
+    succeed. Returns the number of crashes seen.
+    """
     if workers == 1:
         for job in todo:
             record(job_fn(job))
@@ -297,28 +321,25 @@ def _run_local(todo: list[FitJob], workers: int,
     for k, v in SINGLE_THREAD_ENV.items():      # inherited by the spawned workers
         os.environ.setdefault(k, v)
     ctx = multiprocessing.get_context('spawn')
-    pending = list(todo)
-    attempts: dict[FitJob, int] = {}
     crashed = 0
-    while pending:
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = {pool.submit(job_fn, j): j for j in pending}
-            pending = []
-            broken = False
-            for fut in cf.as_completed(futures):
-                job = futures[fut]
-                try:
-                    record(fut.result())
-                except cf.process.BrokenProcessPool:
-                    broken = True
-                    attempts[job] = attempts.get(job, 0) + 1
-                    if attempts[job] >= 2:
-                        record(error_rows(job, 'the worker process running this job died '
-                                               '(twice); see the system log'))
-                    else:
-                        pending.append(job)
-            if broken:
+    retry: list[FitJob] = []
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        futures = {pool.submit(job_fn, j): j for j in todo}
+        for fut in cf.as_completed(futures):
+            try:
+                record(fut.result())
+            except cf.process.BrokenProcessPool:
+                retry.append(futures[fut])
+    if retry:
+        crashed += 1
+    for job in retry:           # one process per job: a crash now is this job's own
+        with cf.ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+            try:
+                record(pool.submit(job_fn, job).result())
+            except cf.process.BrokenProcessPool:
                 crashed += 1
+                record(error_rows(job, 'the worker process running this job died; see the '
+                                       'system log'))
     return crashed
 
 

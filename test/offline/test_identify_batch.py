@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import sqlite3
 from pathlib import Path
 
@@ -153,7 +154,10 @@ def test_a_crashed_worker_loses_only_its_own_job(bags, tmp_path):
     jobs = make_jobs(good, ['G_I'], [0.2], sweep=False)
     store = ResultsStore(tmp_path / 'r.sqlite')
     summary = run_batch(jobs, store, workers=2, job_fn=crash_on_second_bag)
-    rows = {Path(r['bag_path']).name: r for r in store.rows()}
+    all_rows = list(store.rows())
+    rows = {Path(r['bag_path']).name: r for r in all_rows}
+    assert len(all_rows) == 2                         # one row each, none duplicated
+    # trial_1 ran beside the crash (it broke the pool under it) and is re-run on its own
     assert rows['trial_1']['status'] in ('ok', 'flagged')
     assert rows['trial_2']['status'] == 'error' and 'died' in rows['trial_2']['message']
     assert summary.crashed_workers >= 1
@@ -185,6 +189,7 @@ def test_identify_cli_and_csv_export(bags, tmp_path, capsys):
                  '--store', str(store), '--workers', '2', '--json']) == 0
     d = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert d['bags'] == 2 and d['rows_written'] == 4 and d['errors'] == 0
+    assert d['skipped_free_speed'] == []
     csv_path = tmp_path / 'out.csv'
     assert main(['results', 'export', '--store', str(store), '--csv', str(csv_path)]) == 0
     header = csv_path.read_text().splitlines()[0].split(',')
@@ -213,3 +218,19 @@ def test_report_writes_the_chapter_5_figures_and_an_index(bags, tmp_path):
     assert all((tmp_path / 'report' / p).stat().st_size > 5000 for p in pngs)
     assert all(p in text for p in pngs)
     assert '/nowhere is not a bag' in text                     # failed jobs are listed
+
+
+def test_free_speed_trials_are_skipped_by_identify_not_failed(bags, tmp_path, capsys):
+    """Track 16 of a Table 5.1 session has no single U: identify leaves it out and says so."""
+    root, _ = bags
+    road, sim = _simulate(9)
+    free = write_simulation_bag(sim, road, TRUTH, root / 'free_speed',
+                                metadata={'speed_mps': 0.0})
+    try:
+        assert main(['identify', str(root), '--models', 'G_I', '--store',
+                     str(tmp_path / 'r.sqlite'), '--workers', '1', '--json']) == 0
+        d = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+        assert d['bags'] == 2 and d['errors'] == 0
+        assert d['skipped_free_speed'] == [str(free)]
+    finally:
+        shutil.rmtree(free)
