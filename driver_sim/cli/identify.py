@@ -10,7 +10,13 @@ from driver_sim.cli.common import emit
 from driver_sim.core.driver_model import DRIVER_MODELS, get_driver_model
 from driver_sim.errors import ConfigError
 from driver_sim.io.results_store import ResultsStore
-from driver_sim.offline.batch import expand_bags, make_jobs, parse_delays, run_batch
+from driver_sim.offline.batch import (
+    expand_bags,
+    make_jobs,
+    parse_delays,
+    run_batch,
+    split_free_speed,
+)
 
 __all__ = ['add_arguments', 'run']
 
@@ -60,7 +66,10 @@ def run(args: argparse.Namespace) -> int:
         delays = parse_delays(args.search_delays)
     else:
         delays = (0.2 if args.delay_s is None else args.delay_s,)
-    bags = expand_bags(args.bags)
+    bags, free = split_free_speed(expand_bags(args.bags))
+    if free and not args.json:
+        print(f'skipping {len(free)} free-speed trial(s) (no single speed; see driver-sim '
+              f'speed-choice): {", ".join(str(b) for b in free)}', file=sys.stderr)
     jobs = make_jobs(bags, models, delays, sweep=sweep, search=search,
                      noise_order=args.noise_order, max_iterations=args.max_iterations)
     store = ResultsStore(args.store)
@@ -72,7 +81,8 @@ def run(args: argparse.Namespace) -> int:
     data = {'bags': len(bags), 'jobs': summary.jobs, 'skipped_done': summary.skipped,
             'rows_written': summary.rows, 'errors': summary.errors,
             'flagged': summary.flagged, 'wall_time_s': summary.wall_time_s,
-            'crashed_workers': summary.crashed_workers, 'store': args.store}
+            'crashed_workers': summary.crashed_workers, 'store': args.store,
+            'skipped_free_speed': [str(b) for b in free]}
     emit(data, as_json=args.json,
          text=f'{summary.jobs} jobs ({summary.skipped} already in {args.store}): '
               f'{summary.rows} results, {summary.flagged} flagged, {summary.errors} errors, '
