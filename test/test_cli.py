@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -112,3 +113,33 @@ def test_speed_choice_bad_input_is_one_line_and_exit_2(capsys, curve_bag, tmp_pa
     assert 'no constant-radius curves in the bags given' in capsys.readouterr().err
     assert main(['speed-choice', str(tmp_path / 'missing')]) == 2
     assert 'does not exist' in capsys.readouterr().err
+
+
+def test_offline_free_speed_drive_round_trips_table_2_1(capsys, tmp_path):
+    """No ROS: the virtual driver chooses its speeds on the 25-curve road (Table 2.1
+    surface, Table 5.4 weights), the drive is bagged, and the chapter-2 analysis of the bag
+    finds the surface again (r^2 > 0.99, coefficients within 30 %) and the T_LC of Table 2.8
+    within 25 %; the bag is a free-speed trial (speed_mps 0) with its pedals."""
+    from driver_sim.core.speed_choice import TABLE_2_1
+    from driver_sim.io.trial_data import load_trial
+
+    bag = tmp_path / 'ch2'
+    drivers = Path(__file__).resolve().parents[1] / 'params' / 'drivers'
+    d = _json(capsys, ['simulate', '--driver', str(drivers / 'typical.yaml'), '--road',
+                       'chapter2', '--seed', '2006', '--speed-choice',
+                       str(drivers / 'speed_choice_table_2_1.yaml'), '--duration-s', '3000',
+                       '--out', str(bag), '--json'])
+    assert d['free_speed'] and 35.0 < d['speed_mps'] < 60.0
+    data = load_trial(bag)
+    assert data.metadata['speed_mps'] == 0.0
+    assert data.stream('pedals')['time_s'].size == data.stream('steer_cmd')['time_s'].size
+    out = _json(capsys, ['speed-choice', str(bag), '--models', 'surface,lct_width', '--json'])
+    assert len(out['curves']) == 25
+    (surface,) = out['fits']['surface']
+    assert surface['r2'] > 0.99
+    for name, value in TABLE_2_1.items():
+        assert surface['coefficients'][name] == pytest.approx(value, rel=0.3), name
+    table_2_8 = {262: 2.67, 190: 1.93, 129: 1.86, 94: 1.43, 66: 1.00}
+    for fit in out['fits']['lct_width']:
+        radius = round(float(fit['group'].split('=')[1]))
+        assert fit['coefficients']['lct_s'] == pytest.approx(table_2_8[radius], rel=0.25)

@@ -9,12 +9,22 @@ import numpy as np
 
 from driver_sim.cli.common import add_driver_arguments, driver_params_from, emit, load_vehicle
 from driver_sim.cli.road import add_road_arguments, road_spec_from
-from driver_sim.core.closed_loop import NMS_COUPLINGS, simulate_closed_loop, summarize
+from driver_sim.core.closed_loop import (
+    NMS_COUPLINGS,
+    SimulationResult,
+    simulate_closed_loop,
+    summarize,
+)
 from driver_sim.core.conventions import rad
+from driver_sim.core.free_speed import FreeSpeedResult, simulate_free_speed
 from driver_sim.core.lqr_driver import NOISE_ENTRIES, VirtualDriverParams
 from driver_sim.core.noise import NOISE_COLOURS, NoiseParams
 from driver_sim.errors import ConfigError
-from driver_sim.io.params_file import params_for, virtual_driver_from_mapping
+from driver_sim.io.params_file import (
+    params_for,
+    speed_choice_from_mapping,
+    virtual_driver_from_mapping,
+)
 from driver_sim.io.road_spec import build_road
 
 __all__ = ['add_arguments', 'run', 'virtual_driver_from_args']
@@ -26,8 +36,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--driver', metavar='YAML', default=None,
                    help='driver preset (params/drivers/*.yaml); replaces the model flags')
     add_road_arguments(p)
-    p.add_argument('--speed-mps', type=float, default=20.0, help='fixed speed U [m/s]')
-    p.add_argument('--duration-s', type=float, default=100.0, help='run length [s]')
+    p.add_argument('--speed-mps', type=float, default=20.0,
+                   help='fixed speed U [m/s] (with --speed-choice: the start speed)')
+    p.add_argument('--duration-s', type=float, default=100.0,
+                   help='run length [s] (with --speed-choice: at most; the run ends at the '
+                        "road's end)")
+    p.add_argument('--speed-choice', metavar='YAML', default=None,
+                   help='free speed: the driver chooses its speed and drives the pedals '
+                        '(params/drivers/speed_choice_table_2_1.yaml; chapter 2)')
     p.add_argument('--delay-s', type=float, default=0.0, help='loop delay tau [s]')
     p.add_argument('--noise-deg', type=float, default=0.0,
                    help='driver noise RMS Xi(eta) [deg] (thesis base: 10)')
@@ -64,24 +80,39 @@ def run(args: argparse.Namespace) -> int:
                           'driver drives forwards at a fixed speed')
     vdp = virtual_driver_from_args(args)
     vehicle = load_vehicle(args.vehicle)
-    need = args.speed_mps * (args.duration_s + vdp.driver.preview_time_s) + 50.0
-    road = build_road(road_spec_from(args, length_m=need))
     seed = args.noise_seed if args.noise_seed is not None else args.seed + 1000
-    result = simulate_closed_loop(road, vdp, speed_mps=args.speed_mps,
-                                  duration_s=args.duration_s, rng=np.random.default_rng(seed),
-                                  vehicle=vehicle, nms_coupling=args.nms_coupling,
-                                  substeps=args.substeps)
+    rng = np.random.default_rng(seed)
+    result: SimulationResult | FreeSpeedResult
+    if args.speed_choice:
+        sc = speed_choice_from_mapping(params_for(args.speed_choice).get('speed_choice'),
+                                       source=args.speed_choice)
+        if sc is None:
+            raise ConfigError(f'{args.speed_choice} has no speed_choice: with enabled: true')
+        need = sc.max_speed_mps * args.duration_s + 50.0
+        road = build_road(road_spec_from(args, length_m=need))
+        result = simulate_free_speed(road, vdp, sc, rng=rng, initial_speed_mps=args.speed_mps,
+                                     max_duration_s=args.duration_s, vehicle=vehicle,
+                                     substeps=max(args.substeps, 5))
+        speed = float(np.mean(result.speed_mps))
+    else:
+        need = args.speed_mps * (args.duration_s + vdp.driver.preview_time_s) + 50.0
+        road = build_road(road_spec_from(args, length_m=need))
+        result = simulate_closed_loop(road, vdp, speed_mps=args.speed_mps,
+                                      duration_s=args.duration_s, rng=rng, vehicle=vehicle,
+                                      nms_coupling=args.nms_coupling, substeps=args.substeps)
+        speed = args.speed_mps
     summary = summarize(result, vehicle_width_m=vehicle.vehicle_width_m, skip_s=args.skip_s)
     data = {'model': vdp.driver.model, 'q_y': vdp.driver.q_y, 'q_theta': vdp.driver.q_theta,
-            'speed_mps': args.speed_mps, 'road': road.name, 'road_seed': args.seed,
-            'noise_seed': seed, **summary}
+            'speed_mps': speed, 'free_speed': bool(args.speed_choice), 'road': road.name,
+            'road_seed': args.seed, 'noise_seed': seed, **summary}
     if args.out:
         from driver_sim.io.simulation_file import write_simulation
         data['out'] = str(write_simulation(result, road, vdp, args.out,
                                            metadata={'road_seed': args.seed,
                                                      'noise_seed': seed}))
     text = (f"{vdp.driver.model} {{q_y={vdp.driver.q_y:g}, q_theta={vdp.driver.q_theta:g}}} "
-            f"at {args.speed_mps:g} m/s on {road.name} (seed {args.seed}), "
+            f"at {'a mean ' if args.speed_choice else ''}{speed:.4g} m/s on {road.name} "
+            f"(seed {args.seed}), "
             f"{summary['duration_s']:.0f} s: RMS steer {summary['rms_steer_deg']:.2f} deg, "
             f"p95 |lateral error| {summary['p95_lateral_error_m']:.3f} m, "
             f"p95 |heading error| {summary['p95_heading_error_deg']:.2f} deg, "

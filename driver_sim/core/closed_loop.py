@@ -14,6 +14,7 @@ perpendicular ones (Appendix C generalised).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -28,6 +29,9 @@ from driver_sim.core.road import Road, project_trajectory
 from driver_sim.core.vehicle_dynamics import VehicleIntegrator, initial_state
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
 from driver_sim.errors import ConfigError
+
+if TYPE_CHECKING:
+    from driver_sim.core.free_speed import FreeSpeedResult
 
 __all__ = ['NMS_COUPLINGS', 'SimulationResult', 'simulate_closed_loop', 'summarize']
 
@@ -199,14 +203,14 @@ def simulate_closed_loop(road: Road, params: VirtualDriverParams, *, speed_mps: 
         sample_period_s=T, saturated=sat)
 
 
-def summarize(result: SimulationResult, *, vehicle_width_m: float = 2.0,
+def summarize(result: SimulationResult | FreeSpeedResult, *, vehicle_width_m: float = 2.0,
               skip_s: float = 0.0) -> dict[str, float]:
     """Unit-named summary figures of a run (degrees only here, for reporting).
 
     Parameters
     ----------
-    result : SimulationResult
-        The run.
+    result : SimulationResult or FreeSpeedResult
+        The run (fixed or free speed).
     vehicle_width_m : float, optional
         W_v for the lane-departure (buzzer) time [m].
     skip_s : float, optional
@@ -234,5 +238,5 @@ def summarize(result: SimulationResult, *, vehicle_width_m: float = 2.0,
         'buzzer_time_s': float(np.sum(buzz) * T),
         'rms_noise_deg': float(np.sqrt(np.mean(result.noise_rad[keep] ** 2)) * DEG_PER_RAD),
         'duration_s': float(np.sum(keep) * T),
-        'distance_m': float(np.sum(keep) * T * result.speed_mps),
+        'distance_m': float(np.sum(np.broadcast_to(result.speed_mps, keep.shape)[keep]) * T),
     }

@@ -42,6 +42,14 @@ class FreeSpeedResult:
         Vehicle state.
     steer_wheel_angle_rad : (n,) ndarray
         delta.
+    steer_wheel_rate_radps : (n,) ndarray
+        d delta / dt (central differences).
+    lqr_output_rad, nms_input_rad, noise_rad : (n,) ndarray
+        Controller output u, delayed output and noise eta (as `SimulationResult`).
+    preview_offsets_m : (n, n_p + 1) ndarray
+        y_p seen at each sample (spaced ``U_d T``).
+    saturated : (n,) ndarray of bool
+        Samples where the wheel angle hit its limit.
     throttle_ratio, brake_ratio : (n,) ndarray
         Pedals, each in [0, 1].
     design_speed_mps : (n,) ndarray
@@ -62,6 +70,12 @@ class FreeSpeedResult:
     yaw_rate_radps: FloatArray
     speed_mps: FloatArray
     steer_wheel_angle_rad: FloatArray
+    steer_wheel_rate_radps: FloatArray
+    lqr_output_rad: FloatArray
+    nms_input_rad: FloatArray
+    noise_rad: FloatArray
+    preview_offsets_m: FloatArray
+    saturated: npt.NDArray[np.bool_]
     throttle_ratio: FloatArray
     brake_ratio: FloatArray
     design_speed_mps: FloatArray
@@ -127,7 +141,7 @@ def simulate_free_speed(road: Road, params: VirtualDriverParams,
     state = initial_state(speed_mps=initial_speed_mps, x_m=float(x0), y_m=float(y0),
                           yaw_rad=float(road.heading_at(road.s_m[0])))
     n_max = int(np.ceil(max_duration_s / T))
-    rows, cols = [], []
+    rows, cols, previews, sat = [], [], [], []
     s_hint = float(road.s_m[0])
     end = float(road.s_m[-1]) - 1.0
     for k in range(n_max):
@@ -142,7 +156,10 @@ def simulate_free_speed(road: Road, params: VirtualDriverParams,
         throttle, brake = driver.pedals(u, pv.s_p0_m)
         rows.append(state[:6].copy())
         cols.append((step.steer_wheel_angle_rad, throttle, brake, u_d,
-                     driver.profile.target_at(pv.s_p0_m)))
+                     driver.profile.target_at(pv.s_p0_m), step.lqr_output_rad,
+                     step.nms_input_rad, step.noise_rad))
+        previews.append(pv.offsets_m)
+        sat.append(step.saturated)
         for _ in range(substeps):
             state = plant.step(state, step.held_input_rad, throttle - brake)
         if not np.all(np.isfinite(state)):
@@ -157,6 +174,9 @@ def simulate_free_speed(road: Road, params: VirtualDriverParams,
         time_s=np.asarray(T * np.arange(r.shape[0]), dtype=np.float64),
         x_m=r[:, 0], y_m=r[:, 1], yaw_rad=r[:, 2], lateral_velocity_mps=r[:, 3],
         yaw_rate_radps=r[:, 4], speed_mps=r[:, 5], steer_wheel_angle_rad=c[:, 0],
+        steer_wheel_rate_radps=np.gradient(c[:, 0], T) if len(rows) > 1 else 0.0 * c[:, 0],
+        lqr_output_rad=c[:, 5], nms_input_rad=c[:, 6], noise_rad=c[:, 7],
+        preview_offsets_m=np.array(previews), saturated=np.array(sat, dtype=bool),
         throttle_ratio=c[:, 1], brake_ratio=c[:, 2], design_speed_mps=c[:, 3],
         target_speed_mps=c[:, 4], s_m=proj.s_m, lateral_error_m=proj.lateral_error_m,
         heading_error_rad=np.asarray(heading_err), lane_width_m=road.width_at(proj.s_m),

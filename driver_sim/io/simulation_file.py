@@ -3,8 +3,9 @@
 
 A bag written here has the topics and metadata the recorder writes for a virtual driver
 (``trial``, ``road``, ``vehicle_state``, ``steer_cmd``, ``driver_internals``,
-``lateral_error``), one message per driver sample, serialized by rosbags without ROS. So
-synthetic and recorded trials go through one identification path.
+``lateral_error``, and ``pedals`` for a free-speed run), one message per driver sample,
+serialized by rosbags without ROS. So synthetic and recorded trials go through one
+identification (or speed-choice) path.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from driver_sim.core.closed_loop import SimulationResult
+from driver_sim.core.free_speed import FreeSpeedResult
 from driver_sim.core.lateral_error import lane_departure, lane_margin_m
 from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.road import Road
@@ -35,7 +37,8 @@ def _stamp(types: Any, t: float) -> Any:
                                                 nanosec=ns % 1_000_000_000)
 
 
-def write_simulation_bag(result: SimulationResult, road: Road, driver: VirtualDriverParams,
+def write_simulation_bag(result: SimulationResult | FreeSpeedResult, road: Road,
+                         driver: VirtualDriverParams,
                          path: str | Path, *, metadata: dict[str, Any] | None = None,
                          vehicle_width_m: float = 2.0, warmup_s: float = 10.0,
                          storage: str = 'mcap') -> Path:
@@ -43,8 +46,9 @@ def write_simulation_bag(result: SimulationResult, road: Road, driver: VirtualDr
 
     Parameters
     ----------
-    result : SimulationResult
-        The run.
+    result : SimulationResult or FreeSpeedResult
+        The run; a free-speed run is recorded as a trial with ``speed_mps`` 0, its speeds
+        and pedals per sample.
     road : Road
         Its road.
     driver : VirtualDriverParams
@@ -68,15 +72,21 @@ def write_simulation_bag(result: SimulationResult, road: Road, driver: VirtualDr
     store = typestore()
     types = store.types
     t0 = float(result.time_s[0])
-    truth = driver_mapping(driver, design_speed_mps=result.speed_mps)
+    free = isinstance(result, FreeSpeedResult)
+    n = result.time_s.size
+    speed = np.broadcast_to(np.asarray(result.speed_mps, dtype=float), (n,))
+    design = result.design_speed_mps if free else speed
+    trial_speed = 0.0 if free else float(result.speed_mps)
+    truth = driver_mapping(driver, design_speed_mps=trial_speed)
     meta = {'session': 'simulation', 'trial_index': 0, 'track': 1, 'steering': 'virtual',
-            'speed_mps': result.speed_mps, 'width_m': float(result.lane_width_m[0]),
+            'speed_mps': trial_speed, 'width_m': float(result.lane_width_m[0]),
             'warmup_s': warmup_s, 'start_time_s': t0,
             'duration_s': float(result.time_s[-1] - t0), 'clock_mode': 'offline',
             'driver': {'truth': truth}, 'road': {'name': road.name, **road.metadata},
             'source': 'driver-sim simulate', **(metadata or {})}
     meta['road_seed'] = meta.get('road_seed', road.metadata.get('seed'))
-    writer = BagWriter(path, {t: TOPIC_TYPES[t] for t in _TOPICS}, storage=storage,
+    topics = (*_TOPICS, 'pedals') if free else _TOPICS
+    writer = BagWriter(path, {t: TOPIC_TYPES[t] for t in topics}, storage=storage,
                        custom_data={TRIAL_METADATA_KEY: json.dumps(meta, default=str)})
 
     def header(t: float) -> Any:
@@ -87,13 +97,15 @@ def write_simulation_bag(result: SimulationResult, road: Road, driver: VirtualDr
 
     write('trial', t0, types[TOPIC_TYPES['trial']](
         header=header(t0), session=meta['session'], trial_index=0, event='start',
-        speed_mps=result.speed_mps, warmup_s=warmup_s,
+        speed_mps=trial_speed, warmup_s=warmup_s,
         metadata_json=json.dumps(meta, default=str)))
     write('road', t0, types[TOPIC_TYPES['road']](
         header=header(t0), trial_index=0, name=road.name, x0_m=road.x0_m, y0_m=road.y0_m,
         s_m=road.s_m.copy(), heading_rad=road.heading_rad.copy(), width_m=road.width_m.copy(),
         vehicle_width_m=vehicle_width_m, metadata_json=json.dumps(road.metadata, default=float)))
     margin = lane_margin_m(result.lane_width_m, vehicle_width_m)
+    throttle = ((result.throttle_ratio - result.brake_ratio).tolist() if free
+                else [0.0] * n)     # phi held over the step ending at each state
     out = lane_departure(result.lateral_error_m, result.lane_width_m, vehicle_width_m)
     period = result.sample_period_s
     for k, t in enumerate(result.time_s.tolist()):
@@ -102,16 +114,21 @@ def write_simulation_bag(result: SimulationResult, road: Road, driver: VirtualDr
             header=header(t), trial_index=0, tick=k, x_m=float(result.x_m[k]),
             y_m=float(result.y_m[k]), yaw_rad=float(result.yaw_rad[k]),
             lateral_velocity_mps=float(result.lateral_velocity_mps[k]),
-            yaw_rate_radps=float(result.yaw_rate_radps[k]), speed_mps=result.speed_mps,
+            yaw_rate_radps=float(result.yaw_rate_radps[k]), speed_mps=float(speed[k]),
             longitudinal_accel_mps2=0.0,
             steer_wheel_angle_rad=float(result.steer_wheel_angle_rad[k - 1]) if k else 0.0,
-            throttle=0.0, steer_input_stale=False, trial_done=False))
+            throttle=throttle[k - 1] if k else 0.0, steer_input_stale=False,
+            trial_done=False))
+        if free:
+            write('pedals', t, types[TOPIC_TYPES['pedals']](
+                header=header(t), throttle_ratio=float(result.throttle_ratio[k]),
+                brake_ratio=float(result.brake_ratio[k]), stale=False))
         write('steer_cmd', t, types[TOPIC_TYPES['steer_cmd']](
             header=header(t), source=1, steer_wheel_angle_rad=steer,
             steer_wheel_rate_radps=float(result.steer_wheel_rate_radps[k]), stale=False))
         write('driver_internals', t, types[TOPIC_TYPES['driver_internals']](
-            header=header(t), model=driver.driver.model, design_speed_mps=result.speed_mps,
-            preview_spacing_m=result.speed_mps * period, s_p0_m=float(result.s_m[k]),
+            header=header(t), model=driver.driver.model, design_speed_mps=float(design[k]),
+            preview_spacing_m=float(design[k]) * period, s_p0_m=float(result.s_m[k]),
             preview_offsets_m=result.preview_offsets_m[k].copy(),
             lqr_output_rad=float(result.lqr_output_rad[k]),
             nms_input_rad=float(result.nms_input_rad[k]), noise_rad=float(result.noise_rad[k]),
@@ -127,13 +144,16 @@ def write_simulation_bag(result: SimulationResult, road: Road, driver: VirtualDr
     return Path(path)
 
 
-def write_simulation(result: SimulationResult, road: Road, driver: VirtualDriverParams,
-                     path: str | Path, *, metadata: dict[str, Any] | None = None) -> Path:
+def write_simulation(result: SimulationResult | FreeSpeedResult, road: Road,
+                     driver: VirtualDriverParams, path: str | Path, *,
+                     metadata: dict[str, Any] | None = None) -> Path:
     """Write `result` to `path`: a ``.npz`` file, or else a trial bag directory."""
     p = Path(path)
     if p.suffix != '.npz':
         return write_simulation_bag(result, road, driver, p, metadata=metadata)
-    meta = {'driver': driver_mapping(driver, design_speed_mps=result.speed_mps),
+    fixed = isinstance(result, SimulationResult)
+    meta = {'driver': driver_mapping(driver, design_speed_mps=result.speed_mps if fixed
+                                     else 0.0),
             'road': {'name': road.name, **road.metadata}, **(metadata or {})}
     arrays = {f.name: np.asarray(getattr(result, f.name))
               for f in dataclasses.fields(result)}
