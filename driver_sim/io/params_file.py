@@ -36,6 +36,7 @@ __all__ = [
     'driver_mapping',
     'load_params',
     'params_for',
+    'speed_choice_defaults',
     'speed_choice_from_mapping',
     'vehicle_from_mapping',
     'virtual_driver_from_mapping',
@@ -275,6 +276,15 @@ SPEED_CHOICE_KEYS: dict[str, type] = {
     'weight_q_y': list, 'weight_q_theta': list,
 }
 _SCHEDULE_KEYS = ('weight_speeds_mps', 'weight_q_y', 'weight_q_theta')
+_SPEED_SCALARS = ('max_speed_mps', 'decel_mps2', 'lookahead_s', 'time_constant_s',
+                  'gain_speed_step_mps')
+
+
+def speed_choice_defaults() -> dict[str, Any]:
+    """Defaults of the scalar `SPEED_CHOICE_KEYS` (the lists have none): disabled, Table 2.1."""
+    base = SpeedChoiceParams()
+    return {'enabled': False, **base.coefficients,
+            **{k: getattr(base, k) for k in _SPEED_SCALARS}}
 
 
 def speed_choice_from_mapping(mapping: Mapping[str, Any] | None, *,
@@ -312,9 +322,8 @@ def speed_choice_from_mapping(mapping: Mapping[str, Any] | None, *,
     if len({len(r) for r in rows}) != 1:
         raise ConfigError(f'{source}: speed_choice.weight_speeds_mps, weight_q_y and '
                           f'weight_q_theta must have one length, got {[len(r) for r in rows]}')
-    coef = {k: m[k] for k in ('a4_mps', 'b4_m2ps', 'c4_1ps', 'd4_mps') if k in m}
     base = SpeedChoiceParams()
-    kwargs = {k: m[k] for k in ('max_speed_mps', 'decel_mps2', 'lookahead_s',
-                                 'time_constant_s', 'gain_speed_step_mps') if k in m}
+    coef = {k: m[k] for k in base.coefficients if k in m}
+    kwargs = {k: m[k] for k in _SPEED_SCALARS if k in m}
     return SpeedChoiceParams(coefficients={**base.coefficients, **coef},
                              weight_schedule=tuple(zip(*rows)), **kwargs)

@@ -160,13 +160,13 @@ _SPEED_CHOICE_DOC = {
 
 def declare_speed_choice(node: Node) -> SpeedChoiceParams | None:
     """Declare ``speed_choice.*`` (params/drivers/speed_choice_*.yaml); None if disabled."""
-    from driver_sim.io.params_file import SPEED_CHOICE_KEYS, speed_choice_from_mapping
+    from driver_sim.io.params_file import (
+        SPEED_CHOICE_KEYS,
+        speed_choice_defaults,
+        speed_choice_from_mapping,
+    )
 
-    base = SpeedChoiceParams()
-    defaults: dict[str, Any] = {**base.coefficients, 'enabled': False,
-                                **{k: getattr(base, k) for k in (
-                                    'max_speed_mps', 'decel_mps2', 'lookahead_s',
-                                    'time_constant_s', 'gain_speed_step_mps')}}
+    defaults = speed_choice_defaults()
     raw: dict[str, Any] = {}
     for key, kind in SPEED_CHOICE_KEYS.items():
         name = f'speed_choice.{key}'
