@@ -232,7 +232,6 @@ class ExperimentRunner:
         road = build_road(trial.road) if trial.speed_mps <= 0.0 else None
         limit_s = (trial.max_duration_s or road.length_m / 5.0) if road is not None else 0.0
         s_hint: float | None = None
-        first: float | None = None
         started = time.monotonic()
         while True:
             group.check()
@@ -247,9 +246,7 @@ class ExperimentRunner:
                 s_hint = lateral_axis_crossing(road, st.x_m, st.y_m, st.yaw_rad, s_hint_m=s_hint)
                 if s_hint >= road.s_m[-1] - 5.0:
                     break
-                stamp = st.header.stamp.sec + 1e-9 * st.header.stamp.nanosec
-                first = stamp if first is None else first
-                if stamp - first > limit_s:
+                if node.elapsed_s > limit_s:
                     self._say(f'trial {trial.index}: stopped after {limit_s:g} s at '
                               f'S = {s_hint:.0f} m of {road.s_m[-1]:.0f} m (max_duration_s)')
                     break

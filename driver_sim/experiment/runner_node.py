@@ -41,6 +41,7 @@ class RunnerNode(Node):
         self.final_tick = 0
         self.recorder_tick = -1
         self.last_state: VehicleState | None = None
+        self._first_stamp_s: float | None = None
 
     def publish_trial(self, event: str, session: str, trial: Trial, meta: dict[str, Any],
                       t0_s: float) -> None:
@@ -54,8 +55,17 @@ class RunnerNode(Node):
             return
         self.started = True
         self.last_state = msg
+        if self._first_stamp_s is None:
+            self._first_stamp_s = convert.seconds(msg.header.stamp)
         if msg.trial_done:
             self.done, self.final_tick = True, int(msg.tick)
+
+    @property
+    def elapsed_s(self) -> float:
+        """Trial time from the first to the latest vehicle state seen [s]."""
+        if self.last_state is None or self._first_stamp_s is None:
+            return 0.0
+        return convert.seconds(self.last_state.header.stamp) - self._first_stamp_s
 
     def _on_ack(self, msg: StepAck) -> None:
         if msg.node_name != 'recorder' or msg.trial_index != self.trial_index:
