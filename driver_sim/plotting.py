@@ -196,24 +196,14 @@ def _by(curves: Sequence[Any], key: str) -> dict[float, list[Any]]:
     return dict(sorted(out.items()))
 
 
-def _fits_by_group(curves: Sequence[Any], model: str) -> dict[str, Any]:
-    from driver_sim.core.speed_choice import fit_speed_model
-    from driver_sim.errors import ConfigError
-
-    try:
-        return {f.group: f for f in fit_speed_model(curves, model)}
-    except ConfigError:      # too few curves to fit: the points alone
-        return {}
-
-
 def _plot_speed(curves: Sequence[Any], model: str, x: str, ax: Any) -> Any:
     """mu(U_cc) against `x` ('radius_m' or 'width_m'), one series per value of the other,
     with `model`'s fit to each series where it has one."""
-    from driver_sim.core.speed_choice import SPEED_MODELS
+    from driver_sim.core.speed_choice import SPEED_MODELS, fit_speed_model
 
     ax = _axes(ax)
-    spec = SPEED_MODELS[model]
-    fits = _fits_by_group(curves, model)
+    spec = SPEED_MODELS[model]       # too few curves for a fit: the points alone
+    fits = {f.group: f for f in fit_speed_model(curves, model, allow_empty=True)}
     other = 'width_m' if x == 'radius_m' else 'radius_m'
     symbol = {'radius_m': 'R', 'width_m': 'W'}
     for value, group in _by(curves, other).items():

@@ -76,7 +76,8 @@ def run(args: argparse.Namespace) -> int:
         warnings.warn(f'every curve was driven at {speeds[0]:.1f} m/s: these look like '
                       'fixed-speed trials, and speed-choice models need the speed the driver '
                       'chose (speed_mps: 0)', DriverSimWarning, stacklevel=1)
-    fits = {m: [_fit_dict(f) for f in _fits(curves, m)] for m in models}
+    fits = {m: [_fit_dict(f) for f in fit_speed_model(curves, m, allow_empty=True)]
+            for m in models}
     out: dict[str, Any] = {'curves': rows, 'fits': fits}
     if len(curves) >= 5 and all(c.lateral_error_m.size for c in curves):
         out['risk_percentiles'] = {str(w): v for w, v in risk_percentiles(curves).items()}
@@ -92,13 +93,6 @@ def run(args: argparse.Namespace) -> int:
         out['figures'] = [str(p) for p in save_speed_choice_figures(curves, args.plot)]
     emit(out, as_json=args.json, text=_text(out))
     return 0
-
-
-def _fits(curves: list[CurveObservation], model: str) -> list[Any]:
-    try:
-        return fit_speed_model(curves, model)
-    except ConfigError:     # too few curves for this model's groups: say so in the table
-        return []
 
 
 def _fit_dict(f: Any) -> dict[str, Any]:

@@ -399,7 +399,8 @@ def _arrays(curves: Sequence[CurveObservation]) -> tuple[FloatArray, ...]:
                  for name in ('radius_m', 'width_m', 'mean_speed_mps', 'lateral_accel_mps2'))
 
 
-def fit_speed_model(curves: Sequence[CurveObservation], model: str) -> list[SpeedModelFit]:
+def fit_speed_model(curves: Sequence[CurveObservation], model: str, *,
+                    allow_empty: bool = False) -> list[SpeedModelFit]:
     """Fit one model of `SPEED_MODELS` to the curves, per group where the model has groups.
 
     Parameters
@@ -408,6 +409,9 @@ def fit_speed_model(curves: Sequence[CurveObservation], model: str) -> list[Spee
         The curves (e.g. the 25 of the chapter-2 experiment).
     model : str
         A key of `SPEED_MODELS`.
+    allow_empty : bool, optional
+        Return [] instead of raising when no group has enough curves (tables and figures
+        that show every model).
 
     Returns
     -------
@@ -418,8 +422,8 @@ def fit_speed_model(curves: Sequence[CurveObservation], model: str) -> list[Spee
     Raises
     ------
     ConfigError
-        If `model` is unknown, a curve is narrower than the vehicle (eq. 1.11), or too few
-        curves are given for any group.
+        If `model` is unknown, a curve is narrower than the vehicle (eq. 1.11), or (unless
+        `allow_empty`) too few curves are given for any group.
     """
     if model not in SPEED_MODELS:
         raise ConfigError(f'unknown speed-choice model {model!r}; valid: '
@@ -446,7 +450,7 @@ def fit_speed_model(curves: Sequence[CurveObservation], model: str) -> list[Spee
         pred = spec.to_speed(b, R[sel], W[sel], G[sel])
         rms = float(np.sqrt(np.mean((pred - U[sel]) ** 2)))
         fits.append(SpeedModelFit(model, spec.equation, label, coef, r2, int(sel.sum()), rms))
-    if not fits:
+    if not fits and not allow_empty:
         raise ConfigError(f'{model} needs at least {spec.min_curves} curves per '
                           f'{spec.group_by or "fit"}, got {len(curves)} curves in all')
     return fits

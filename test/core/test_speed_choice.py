@@ -174,9 +174,12 @@ def test_bad_input_names_the_problem() -> None:
         sc.fit_speed_model(curves, 'taragin')
     with pytest.raises(ConfigError, match='surface needs at least 5 curves per fit, got 3'):
         sc.fit_speed_model(curves[:3], 'surface')
+    assert sc.fit_speed_model(curves[:3], 'surface', allow_empty=True) == []
     narrow = [sc.CurveObservation(66.0, 1.8, 20.0, 6.0, np.zeros(0))] * 5
     with pytest.raises(ConfigError, match=r'exceed the vehicle width 2.0 m, got \[1.8'):
         sc.fit_speed_model(narrow, 'de_fazio')
+    with pytest.raises(ConfigError, match='exceed the vehicle width'):   # not hidden
+        sc.fit_speed_model(narrow[:2], 'de_fazio', allow_empty=True)
     with pytest.raises(ConfigError, match='mean_speed_mps must be finite and > 0, got 0.0'):
         sc.CurveObservation(66.0, 2.4, 0.0, 0.0, np.zeros(0))
     with pytest.raises(ConfigError, match='percentile must be in'):
