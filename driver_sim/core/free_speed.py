@@ -25,7 +25,11 @@ from driver_sim.core.vehicle_dynamics import VehicleIntegrator, initial_state
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
 from driver_sim.errors import ConfigError
 
-__all__ = ['FreeSpeedResult', 'simulate_free_speed']
+__all__ = ['ROAD_END_MARGIN_M', 'FreeSpeedResult', 'simulate_free_speed']
+
+#: A free-speed run ends at the first driver instant whose lateral-axis crossing S_p0
+#: (eq. 3.29) is within this of the road's end (the graph's vehicle ends trials alike).
+ROAD_END_MARGIN_M = 1.0
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -143,7 +147,7 @@ def simulate_free_speed(road: Road, params: VirtualDriverParams,
     n_max = int(np.ceil(max_duration_s / T))
     rows, cols, previews, sat = [], [], [], []
     s_hint = float(road.s_m[0])
-    end = float(road.s_m[-1]) - 1.0
+    end = float(road.s_m[-1]) - ROAD_END_MARGIN_M
     for k in range(n_max):
         u = float(state[5])
         u_d = driver.schedule(u)

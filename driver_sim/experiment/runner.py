@@ -20,13 +20,11 @@ from typing import Any
 
 import yaml
 
-from driver_sim.core.preview import lateral_axis_crossing
 from driver_sim.errors import DriverSimError
 from driver_sim.experiment.can_session import can_node_parameters, can_processes
 from driver_sim.experiment.processes import ProcessGroup, isolated_env, pick_domain_id
 from driver_sim.experiment.session import Session, Trial
 from driver_sim.io.params_file import params_for
-from driver_sim.io.road_spec import build_road
 
 __all__ = ['ExperimentError', 'ExperimentRunner', 'TrialOutcome', 'git_revision']
 
@@ -189,7 +187,7 @@ class ExperimentRunner:
             t0 = _SESSION_GAP_S
             for trial in self.session.trials:
                 outcomes.append(self._run_trial(node, group, trial, t0))
-                t0 += trial.duration_s + _SESSION_GAP_S if trial.duration_s else 0.0
+                t0 += trial.time_limit_s + _SESSION_GAP_S
         except DriverSimError as err:
             raise ExperimentError(f'{self.session.name}: {err}') from err
         finally:
@@ -229,27 +227,16 @@ class ExperimentRunner:
         node.publish_trial('start', self.session.name, trial, meta, t0_s)
         self._say(f'trial {trial.index} (track {trial.track}): {trial.speed_mps:g} m/s, '
                   f'width {trial.width_m:g} m, road seed {trial.road.seed}')
-        road = build_road(trial.road) if trial.speed_mps <= 0.0 else None
-        limit_s = (trial.max_duration_s or road.length_m / 5.0) if road is not None else 0.0
-        s_hint: float | None = None
         started = time.monotonic()
-        while True:
+        while not node.done:       # the vehicle ends the trial (time limit or end of road)
             group.check()
             node.spin(0.05)
             if not node.started and time.monotonic() - started > 120.0:
                 raise ExperimentError(f'trial {trial.index} did not start within 120 s; '
                                       f'see {self.run_dir / "logs"}')
-            if node.done:
-                break
-            if road is not None and node.last_state is not None:   # free speed: end of road
-                st = node.last_state
-                s_hint = lateral_axis_crossing(road, st.x_m, st.y_m, st.yaw_rad, s_hint_m=s_hint)
-                if s_hint >= road.s_m[-1] - 5.0:
-                    break
-                if node.elapsed_s > limit_s:
-                    self._say(f'trial {trial.index}: stopped after {limit_s:g} s at '
-                              f'S = {s_hint:.0f} m of {road.s_m[-1]:.0f} m (max_duration_s)')
-                    break
+        if trial.speed_mps <= 0.0 and node.elapsed_s >= trial.time_limit_s - 1e-6:
+            self._say(f'trial {trial.index}: stopped after {trial.time_limit_s:g} s before '
+                      'the end of the road (max_duration_s)')
         if self.accelerated:
             node.wait_for(lambda: node.recorder_tick >= node.final_tick, group, 60.0,
                           'the recorder to write the last tick')

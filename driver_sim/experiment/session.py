@@ -84,10 +84,18 @@ class Trial:
         """Driving time: the road's length at the fixed speed, 0 (until the end) if free."""
         return self.road.length_m / self.speed_mps if self.speed_mps > 0.0 else 0.0
 
+    @property
+    def time_limit_s(self) -> float:
+        """When the vehicle ends the trial at the latest: `duration_s` at a fixed speed, else
+        `max_duration_s` (default: the road's length at 5 m/s) [s]."""
+        if self.speed_mps > 0.0:
+            return self.duration_s
+        return self.max_duration_s or self.road.length_m / 5.0
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-able description (goes into the bag's metadata)."""
         d = dataclasses.asdict(self)
-        d['duration_s'] = self.duration_s
+        d['duration_s'], d['time_limit_s'] = self.duration_s, self.time_limit_s
         return d
 
 

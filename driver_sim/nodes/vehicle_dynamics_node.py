@@ -136,7 +136,7 @@ class VehicleDynamicsNode(Node):
         meta = convert.trial_from_msg(msg)
         setup = TrialSetup(meta['trial_index'], meta['start_time_s'], meta['speed_mps'],
                            float(meta.get('initial_speed_mps', 20.0)),
-                           float(meta.get('duration_s', 0.0)))
+                           float(meta.get('time_limit_s', meta.get('duration_s', 0.0))))
         self._publish(self._sched.on_trial(meta['event'], setup, now_s=self._now()))
 
     def _on_ack(self, msg: StepAck) -> None:

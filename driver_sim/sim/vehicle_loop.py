@@ -11,7 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from driver_sim.core.free_speed import ROAD_END_MARGIN_M
 from driver_sim.core.longitudinal_model import longitudinal_accel_mps2
+from driver_sim.core.preview import lateral_axis_crossing
 from driver_sim.core.road import Road
 from driver_sim.core.steering_column import column_torque_nm
 from driver_sim.core.vehicle_dynamics import VehicleIntegrator, initial_state
@@ -36,7 +38,10 @@ class TrialSetup:
     initial_speed_mps : float
         Start speed when the pedals are used.
     duration_s : float
-        Trial length, rounded up to whole driver periods; 0 runs until stopped.
+        Trial length, rounded up to whole driver periods; 0 runs until stopped. A
+        free-speed trial (``speed_mps`` 0) also ends at the end of its road: at the first
+        driver instant whose lateral-axis crossing S_p0 (eq. 3.29) is within
+        ``ROAD_END_MARGIN_M`` of it, the instant at which ``simulate_free_speed`` stops.
     """
 
     index: int
@@ -108,12 +113,15 @@ class VehicleLoop:
         self._state = np.zeros(6)
         self._plant: VehicleIntegrator | None = None
         self._n_ticks = 0
+        self._road: Road | None = None      # free speed: watched for its end
+        self._s_hint_m = 0.0
+        self._ended = False
 
     @property
     def running(self) -> bool:
         """A trial is in progress and not finished."""
-        return self.trial is not None and not (self._n_ticks and
-                                               self.tick_index >= self._n_ticks)
+        return self.trial is not None and not self._ended and not (
+            self._n_ticks and self.tick_index >= self._n_ticks)
 
     def start(self, trial: TrialSetup, road: Road) -> Tick:
         """Place the vehicle at the road's start, aligned and laterally at rest."""
@@ -129,6 +137,8 @@ class VehicleLoop:
         self._n_ticks = (int(np.ceil(trial.duration_s / (n * self.step_s) - 1e-9)) * n
                          if trial.duration_s else 0)
         self.steer_rad = self.steer_rate_radps = self.throttle = 0.0
+        self._road = road if fixed is None else None
+        self._s_hint_m, self._ended = float(road.s_m[0]), False
         return self._output(accel=0.0)
 
     def stop(self) -> None:
@@ -157,9 +167,20 @@ class VehicleLoop:
     def _output(self, *, accel: float) -> Tick:
         assert self.trial is not None
         k = self.tick_index
+        sample = k % self.steps_per_sample == 0
+        if sample and self._road is not None:
+            self._ended = self._ended or self._at_road_end()
         return Tick(tick=k, t_s=self.trial.t0_s + k * self.step_s, state=self._state.copy(),
                     accel_mps2=accel, steer_rad=self.steer_rad, throttle=self.throttle,
                     torque_nm=column_torque_nm(self.steer_rad, self.steer_rate_radps,
                                                self.vehicle),
-                    sample=k % self.steps_per_sample == 0,
-                    done=bool(self._n_ticks) and k >= self._n_ticks)
+                    sample=sample,
+                    done=self._ended or (bool(self._n_ticks) and k >= self._n_ticks))
+
+    def _at_road_end(self) -> bool:
+        """Free speed, at a driver instant: has the vehicle reached the end of the road?"""
+        assert self._road is not None
+        x, y, yaw, u = (float(v) for v in self._state[[0, 1, 2, 5]])
+        s = lateral_axis_crossing(self._road, x, y, yaw, s_hint_m=self._s_hint_m)
+        self._s_hint_m = s + u * self.steps_per_sample * self.step_s
+        return s >= float(self._road.s_m[-1]) - ROAD_END_MARGIN_M

@@ -81,13 +81,15 @@ def test_graph_matches_the_core_free_speed_drive_to_the_bit(free_run):
     sim = simulate_free_speed(data.road, vdp, sc, rng=np.random.default_rng([extra['seed'], 0]),
                               substeps=25, vehicle=vehicle)
     steer = data.stream('steer_cmd')['steer_wheel_angle_rad']
-    n = min(steer.size, sim.time_s.size) - 1
-    assert n > 300
-    np.testing.assert_array_equal(steer[:n], sim.steer_wheel_angle_rad[:n])
-    np.testing.assert_array_equal(data.stream('pedals')['throttle_ratio'][:n],
-                                  sim.throttle_ratio[:n])
-    speed = data.stream('vehicle_state')['speed_mps'][::5][:n]     # 100 Hz -> 20 Hz
-    np.testing.assert_array_equal(speed, sim.speed_mps[:n])
+    n = sim.time_s.size
+    assert steer.size == n > 300           # the vehicle ends the trial where the core stops
+    np.testing.assert_array_equal(steer, sim.steer_wheel_angle_rad)
+    np.testing.assert_array_equal(data.stream('pedals')['throttle_ratio'], sim.throttle_ratio)
+    vs = data.stream('vehicle_state')
+    speed = vs['speed_mps'][::5]                                   # 100 Hz -> 20 Hz
+    assert speed.size == n + 1             # and its last state is the end-of-road instant
+    np.testing.assert_array_equal(speed[:n], sim.speed_mps)
+    assert vs['tick'][-1] == 25 * n        # instant n: S_p0 within 1 m of the end
 
 
 def test_speed_choice_command_reads_the_bag(free_run, capsys, tmp_path):
@@ -108,5 +110,5 @@ def test_a_free_speed_trial_ends_after_max_duration(tmp_path):
     session = load_session(_session(tmp_path, extra='max_duration_s: 4.0,'))
     outcome = ExperimentRunner(session, tmp_path / 'out', domain_id=new_domain_id()).run()[0]
     vs = load_trial(outcome.bag_path).stream('vehicle_state')
-    span = vs['time_s'][-1] - vs['time_s'][0]
-    assert 4.0 <= span < 10.0                   # the road needs ~25 s at these speeds
+    assert vs['time_s'][-1] - vs['time_s'][0] == pytest.approx(4.0)  # whole driver periods
+    assert vs['tick'][-1] == 2000               # 4 s at 500 Hz; the road needs ~25 s

@@ -109,3 +109,27 @@ def test_state_decimation_must_divide_the_driver_period():
                          SchedulerParams(state_every=7))
     with pytest.raises(ConfigError, match="steer_source must be one of"):
         SchedulerParams(source='joystick')
+
+
+def test_a_free_speed_trial_ends_at_the_first_instant_within_1_m_of_the_road_end():
+    """As ``simulate_free_speed`` stops: S_p0 (eq. 3.29) >= end - ROAD_END_MARGIN_M."""
+    loop = VehicleLoop(DEFAULT_VEHICLE, H, T)
+    road = straight_road(100.0, 3.5)
+    ticks = [loop.start(TrialSetup(0, 0.0, 0.0, 20.0, 0.0), road)]
+    while loop.running:
+        ticks.append(loop.tick())
+    last = ticks[-1]
+    assert last.done and last.sample and not any(t.done for t in ticks[:-1])
+    x_prev = ticks[-1 - loop.steps_per_sample].state[0]      # the instant before
+    assert x_prev < road.s_m[-1] - 1.0 <= last.state[0]
+    assert last.state[0] < road.s_m[-1] - 1.0 + 20.0 * T     # within one driver period
+
+
+def test_a_fixed_speed_trial_runs_its_duration_past_the_road_end():
+    loop = VehicleLoop(DEFAULT_VEHICLE, H, T)
+    loop.start(TrialSetup(0, 0.0, 20.0, 20.0, 10.0), straight_road(100.0, 3.5))
+    n = 0
+    while loop.running:
+        n += 1
+        last = loop.tick()
+    assert last.done and n == 5000 and last.state[0] == pytest.approx(200.0)
