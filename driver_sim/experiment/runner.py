@@ -177,9 +177,11 @@ class ExperimentRunner:
         rclpy.init(context=context, domain_id=self.domain_id)
         node = None
         outcomes: list[TrialOutcome] = []
-        restore = _stop_on_sigterm()
+        interrupts = _Interrupts()
+        interrupts.install()
         try:
-            node = RunnerNode(context, accelerated=self.accelerated)
+            node = RunnerNode(context, accelerated=self.accelerated,
+                              poll=interrupts.check)
             self._start_nodes(group, files)
             self._say(f'{self.session.name}: {len(self.session.trials)} trials, '
                       f'{self.session.clock_mode}, {self.session.steering} steering, '
@@ -188,10 +190,11 @@ class ExperimentRunner:
             for trial in self.session.trials:
                 outcomes.append(self._run_trial(node, group, trial, t0))
                 t0 += trial.time_limit_s + _SESSION_GAP_S
+            interrupts.check()     # a signal after the last spin still interrupts the run
         except DriverSimError as err:
             raise ExperimentError(f'{self.session.name}: {err}') from err
         finally:
-            restore()
+            interrupts.restore()
             self.cpu_seconds = group.cpu_seconds()
             codes = group.stop()
             if node is not None:
@@ -256,22 +259,37 @@ class ExperimentRunner:
         return candidates[-1]
 
 
-def _stop_on_sigterm() -> Callable[[], None]:
-    """Make SIGTERM (and SIGHUP) unwind like Ctrl-C, so the nodes are stopped on the way out.
+class _Interrupts:
+    """SIGINT, SIGTERM and SIGHUP end the run like Ctrl-C, raised only between spins.
 
     Python's default SIGTERM action ends the process at once, skipping ``finally`` and
-    orphaning the nodes. Returns the function that restores the previous handlers.
+    orphaning the nodes; and a handler that raises runs between any two bytecodes, which
+    may be inside rclpy's pybind11 message conversion, where the KeyboardInterrupt comes
+    out as a RuntimeError and the run ends as a crash (seen on CI). So the handler only
+    notes the signal, and `check` (called by the runner node after every ``spin_once``,
+    at most 50 ms apart) raises KeyboardInterrupt.
     """
-    if threading.current_thread() is not threading.main_thread():
-        return lambda: None
 
-    def interrupt(signum: int, _frame: object) -> None:
-        raise KeyboardInterrupt(f'signal {signal.Signals(signum).name}')
+    def __init__(self) -> None:
+        self.pending: str | None = None
+        self._old: dict[int, Any] = {}
 
-    old = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    def install(self) -> None:
+        """Take over the signals (main thread only; elsewhere a no-op)."""
+        if threading.current_thread() is threading.main_thread():
+            self._old = {sig: signal.signal(sig, self._note)
+                         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
 
-    def restore() -> None:
-        for sig, handler in old.items():
+    def _note(self, signum: int, _frame: object) -> None:
+        self.pending = signal.Signals(signum).name
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt if a signal came."""
+        if self.pending is not None:
+            raise KeyboardInterrupt(f'signal {self.pending}')
+
+    def restore(self) -> None:
+        """Give the signals back their previous handlers."""
+        for sig, handler in self._old.items():
             signal.signal(sig, handler)
-
-    return restore
+        self._old = {}

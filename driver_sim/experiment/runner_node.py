@@ -23,8 +23,10 @@ __all__ = ['RunnerNode']
 class RunnerNode(Node):
     """Publish trial events; watch the vehicle and the recorder."""
 
-    def __init__(self, context: Context, *, accelerated: bool) -> None:
+    def __init__(self, context: Context, *, accelerated: bool,
+                 poll: Callable[[], None] = lambda: None) -> None:
         super().__init__('experiment_runner', context=context)
+        self._poll = poll     # called after every spin_once (the runner's signal check)
         self._executor = rclpy.executors.SingleThreadedExecutor(context=context)
         self._executor.add_node(self)
         self._pub = self.create_publisher(TrialEvent, 'trial', LATCHED_QOS)
@@ -80,6 +82,7 @@ class RunnerNode(Node):
         end = time.monotonic() + duration_s
         while time.monotonic() < end:
             self._executor.spin_once(timeout_sec=min(0.05, max(end - time.monotonic(), 0.0)))
+            self._poll()
 
     def wait_for(self, condition: Callable[[], bool], group: ProcessGroup, timeout_s: float,
                  what: str) -> None:

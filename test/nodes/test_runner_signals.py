@@ -80,10 +80,15 @@ def _wait_gone(pids: list[int], timeout_s: float) -> list[int]:
     return _alive(pids)
 
 
-def test_sigterm_to_the_runner_stops_every_node(tmp_path):
+@pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
+def test_sigterm_or_ctrl_c_to_the_runner_stops_every_node(tmp_path, sig):
+    """Also while rclpy converts a message (a signal raising there once ended the run as
+    a RuntimeError, exit 1: the runner now raises only between spins)."""
     runner, nodes, bag_dir = _start(tmp_path)
-    runner.send_signal(signal.SIGTERM)
-    assert runner.wait(timeout=30) == 130                 # reported as interrupted
+    runner.send_signal(sig)
+    code = runner.wait(timeout=30)
+    err = runner.stderr.read().decode() if runner.stderr else ''
+    assert code == 130, err                               # reported as interrupted
     assert _wait_gone(nodes, 5.0) == []
     assert load_trial(bag_dir).stream('vehicle_state')['time_s'].size > 100
 
