@@ -20,12 +20,12 @@ import numpy as np
 import numpy.typing as npt
 
 from driver_sim.core.conventions import DEG_PER_RAD
-from driver_sim.core.lateral_error import lane_departure
+from driver_sim.core.lateral_error import exact_trajectory_errors, lane_departure
 from driver_sim.core.lqr_driver import LqrPreviewDriver, VirtualDriverParams
 from driver_sim.core.nms import nms_lead_state_space
 from driver_sim.core.noise import driver_noise
 from driver_sim.core.preview import preview_offsets
-from driver_sim.core.road import Road, project_trajectory
+from driver_sim.core.road import Road
 from driver_sim.core.vehicle_dynamics import VehicleIntegrator, initial_state
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
 from driver_sim.errors import ConfigError
@@ -188,9 +188,8 @@ def simulate_closed_loop(road: Road, params: VirtualDriverParams, *, speed_mps: 
         if not np.all(np.isfinite(state)):
             raise ConfigError(f'the simulation diverged at t={k * T:.2f} s (non-finite '
                               'state); the closed loop is unstable')
-    proj = project_trajectory(road, rows[:, 0], rows[:, 1], s_start_m=start_s_m)
+    err = exact_trajectory_errors(road, rows[:, 0], rows[:, 1], rows[:, 2], s_start_m=start_s_m)
     steer = cols[:, 0]
-    heading_err = np.angle(np.exp(1j * (rows[:, 2] - proj.road_heading_rad)))
     return SimulationResult(
         time_s=np.asarray(T * np.arange(n), dtype=np.float64),
         x_m=rows[:, 0], y_m=rows[:, 1], yaw_rad=rows[:, 2],
@@ -198,8 +197,8 @@ def simulate_closed_loop(road: Road, params: VirtualDriverParams, *, speed_mps: 
         steer_wheel_angle_rad=steer,
         steer_wheel_rate_radps=np.gradient(steer, T) if n > 1 else np.zeros(n),
         lqr_output_rad=cols[:, 1], nms_input_rad=cols[:, 2], noise_rad=cols[:, 3],
-        preview_offsets_m=previews, s_m=proj.s_m, lateral_error_m=proj.lateral_error_m,
-        heading_error_rad=np.asarray(heading_err), lane_width_m=road.width_at(proj.s_m),
+        preview_offsets_m=previews, s_m=err.s_m, lateral_error_m=err.lateral_error_m,
+        heading_error_rad=err.heading_error_rad, lane_width_m=err.lane_width_m,
         sample_period_s=T, saturated=sat)
 
 

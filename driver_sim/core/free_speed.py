@@ -17,9 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from driver_sim.core.lateral_error import exact_trajectory_errors
 from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.preview import preview_offsets
-from driver_sim.core.road import Road, project_trajectory
+from driver_sim.core.road import Road
 from driver_sim.core.speed_control import FreeSpeedDriver, SpeedChoiceParams
 from driver_sim.core.vehicle_dynamics import VehicleIntegrator, initial_state
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
@@ -172,8 +173,7 @@ def simulate_free_speed(road: Road, params: VirtualDriverParams,
     if not rows:
         raise ConfigError('the road ends before the first sample; use a longer road')
     r, c = np.array(rows), np.array(cols)
-    proj = project_trajectory(road, r[:, 0], r[:, 1], s_start_m=float(road.s_m[0]))
-    heading_err = np.angle(np.exp(1j * (r[:, 2] - proj.road_heading_rad)))
+    err = exact_trajectory_errors(road, r[:, 0], r[:, 1], r[:, 2], s_start_m=float(road.s_m[0]))
     return FreeSpeedResult(
         time_s=np.asarray(T * np.arange(r.shape[0]), dtype=np.float64),
         x_m=r[:, 0], y_m=r[:, 1], yaw_rad=r[:, 2], lateral_velocity_mps=r[:, 3],
@@ -182,6 +182,6 @@ def simulate_free_speed(road: Road, params: VirtualDriverParams,
         lqr_output_rad=c[:, 5], nms_input_rad=c[:, 6], noise_rad=c[:, 7],
         preview_offsets_m=np.array(previews), saturated=np.array(sat, dtype=bool),
         throttle_ratio=c[:, 1], brake_ratio=c[:, 2], design_speed_mps=c[:, 3],
-        target_speed_mps=c[:, 4], s_m=proj.s_m, lateral_error_m=proj.lateral_error_m,
-        heading_error_rad=np.asarray(heading_err), lane_width_m=road.width_at(proj.s_m),
+        target_speed_mps=c[:, 4], s_m=err.s_m, lateral_error_m=err.lateral_error_m,
+        heading_error_rad=err.heading_error_rad, lane_width_m=err.lane_width_m,
         sample_period_s=T)

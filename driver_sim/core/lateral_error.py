@@ -23,13 +23,15 @@ import numpy as np
 import numpy.typing as npt
 
 from driver_sim.core.conventions import wrap_angle_rad
-from driver_sim.core.road import Road, project_point
+from driver_sim.core.road import Road, project_point, project_trajectory
 from driver_sim.errors import ConfigError
 
 __all__ = [
     'IntrinsicLateralError',
     'LateralErrorSample',
+    'TrajectoryErrors',
     'exact_lateral_error',
+    'exact_trajectory_errors',
     'lane_departure',
     'lane_margin_m',
 ]
@@ -77,6 +79,48 @@ def exact_lateral_error(road: Road, x_m: float, y_m: float, yaw_rad: float, *,
     p = project_point(road, x_m, y_m, s_hint_m=s_hint_m)
     return LateralErrorSample(float(p.s_m), float(p.lateral_error_m),
                               float(wrap_angle_rad(yaw_rad - float(p.road_heading_rad))))
+
+
+@dataclass(frozen=True, slots=True)
+class TrajectoryErrors:
+    """`exact_lateral_error` along a whole run, with the lane width there.
+
+    Attributes
+    ----------
+    s_m, lateral_error_m, heading_error_rad, lane_width_m : (n,) ndarray
+        Perpendicular foot [m], e_y [m], heading error wrapped to (-pi, pi] [rad], W [m].
+    """
+
+    s_m: FloatArray
+    lateral_error_m: FloatArray
+    heading_error_rad: FloatArray
+    lane_width_m: FloatArray
+
+
+def exact_trajectory_errors(road: Road, x_m: npt.ArrayLike, y_m: npt.ArrayLike,
+                            yaw_rad: npt.ArrayLike, *, s_start_m: float | None
+                            ) -> TrajectoryErrors:
+    """Exact lateral and heading errors of successive vehicle poses (Appendix C, any road).
+
+    Parameters
+    ----------
+    road : Road
+        The road.
+    x_m, y_m, yaw_rad : (n,) array_like
+        The run's poses [m, m, rad], in order (each foot is searched near the last).
+    s_start_m : float or None
+        Where to look for the first foot; a global search when None.
+
+    Returns
+    -------
+    TrajectoryErrors
+        Arrays of shape (n,).
+    """
+    proj = project_trajectory(road, x_m, y_m, s_start_m=s_start_m)
+    # atan2 form: exact for small errors (wrap_angle_rad's modulo rounds at ~4e-16 rad)
+    heading = np.angle(np.exp(1j * (np.asarray(yaw_rad, dtype=float) - proj.road_heading_rad)))
+    return TrajectoryErrors(proj.s_m, proj.lateral_error_m, np.asarray(heading),
+                            road.width_at(proj.s_m))
 
 
 def lane_margin_m(width_m: npt.ArrayLike, vehicle_width_m: float) -> FloatArray:

@@ -13,6 +13,7 @@ from driver_sim.core.driver_model import DriverParams
 from driver_sim.core.lateral_error import (
     IntrinsicLateralError,
     exact_lateral_error,
+    exact_trajectory_errors,
     lane_departure,
     lane_margin_m,
 )
@@ -284,3 +285,23 @@ def test_lane_departure_broadcasts_widths():
     e = np.array([0.3, 0.3, -0.9])
     w = np.array([2.4, 3.2, 3.6])
     assert lane_departure(e, w, 2.0).tolist() == [True, False, True]
+
+
+def test_trajectory_errors_are_the_pointwise_exact_errors_along_a_run():
+    """One call for a whole run = exact_lateral_error at each pose, hint by hint."""
+    road = curve_180(94.0, 3.2)
+    s = np.linspace(5.0, road.s_m[-1] - 5.0, 200)
+    x, y = road.position_at(s)
+    left = road.heading_at(s) + np.pi / 2
+    x, y = x + 0.4 * np.cos(left) * np.sin(s / 30.0), y + 0.4 * np.sin(left) * np.sin(s / 30.0)
+    yaw = road.heading_at(s) + 0.05 * np.cos(s / 17.0)
+    err = exact_trajectory_errors(road, x, y, yaw, s_start_m=float(road.s_m[0]))
+    hint = float(road.s_m[0])
+    for k in range(s.size):
+        one = exact_lateral_error(road, float(x[k]), float(y[k]), float(yaw[k]), s_hint_m=hint)
+        hint = one.s_m
+        assert err.s_m[k] == one.s_m and err.lateral_error_m[k] == one.lateral_error_m
+        assert err.heading_error_rad[k] == pytest.approx(one.heading_error_rad, abs=1e-15)
+    assert_allclose(err.lateral_error_m, 0.4 * np.sin(s / 30.0), atol=1e-6)
+    assert_allclose(err.heading_error_rad, 0.05 * np.cos(s / 17.0), atol=1e-12)
+    assert_allclose(err.lane_width_m, 3.2)
