@@ -26,13 +26,34 @@ from driver_sim.core.vehicle_dynamics import VehicleIntegrator, initial_state
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
 from driver_sim.errors import ConfigError
 
-__all__ = ['ROAD_END_MARGIN_M', 'FreeSpeedResult', 'simulate_free_speed']
+__all__ = ['ROAD_END_MARGIN_M', 'FreeSpeedResult', 'road_end_reached', 'simulate_free_speed']
 
 #: A free-speed run ends at the first driver instant whose lateral-axis crossing S_p0
 #: (eq. 3.29) is within this of the road's end (the graph's vehicle ends trials alike).
 ROAD_END_MARGIN_M = 1.0
 
 FloatArray = npt.NDArray[np.float64]
+
+
+def road_end_reached(road: Road, s_p0_m: float) -> bool:
+    """Does a free-speed run end at this instant (S_p0 within `ROAD_END_MARGIN_M` of the end)?
+
+    The one test of both ``simulate_free_speed`` and the graph's ``sim.vehicle_loop``, so
+    the two end their drives at the same instant.
+
+    Parameters
+    ----------
+    road : Road
+        The road driven.
+    s_p0_m : float
+        Where the road crosses the vehicle's lateral axis at this instant (eq. 3.29) [m].
+
+    Returns
+    -------
+    bool
+        True when the run ends here.
+    """
+    return s_p0_m >= float(road.s_m[-1]) - ROAD_END_MARGIN_M
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,13 +169,12 @@ def simulate_free_speed(road: Road, params: VirtualDriverParams,
     n_max = int(np.ceil(max_duration_s / T))
     rows, cols, previews, sat = [], [], [], []
     s_hint = float(road.s_m[0])
-    end = float(road.s_m[-1]) - ROAD_END_MARGIN_M
     for k in range(n_max):
         u = float(state[5])
         u_d = driver.schedule(u)
         pv = preview_offsets(road, state[0], state[1], state[2], speed_mps=u_d,
                              sample_period_s=T, preview_points=n_p, s_hint_m=s_hint)
-        if pv.s_p0_m >= end:
+        if road_end_reached(road, pv.s_p0_m):
             break
         s_hint = pv.s_p0_m + u * T
         step = driver.steer(state[3], state[4], pv.offsets_m)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from driver_sim.core.free_speed import ROAD_END_MARGIN_M
+from driver_sim.core.free_speed import road_end_reached
 from driver_sim.core.longitudinal_model import longitudinal_accel_mps2
 from driver_sim.core.preview import lateral_axis_crossing
 from driver_sim.core.road import Road
@@ -41,7 +41,8 @@ class TrialSetup:
         Trial length, rounded up to whole driver periods; 0 runs until stopped. A
         free-speed trial (``speed_mps`` 0) also ends at the end of its road: at the first
         driver instant whose lateral-axis crossing S_p0 (eq. 3.29) is within
-        ``ROAD_END_MARGIN_M`` of it, the instant at which ``simulate_free_speed`` stops.
+        ``ROAD_END_MARGIN_M`` (1 m) of it (``road_end_reached``), the instant at which
+        ``simulate_free_speed`` stops.
     """
 
     index: int
@@ -183,4 +184,4 @@ class VehicleLoop:
         x, y, yaw, u = (float(v) for v in self._state[[0, 1, 2, 5]])
         s = lateral_axis_crossing(self._road, x, y, yaw, s_hint_m=self._s_hint_m)
         self._s_hint_m = s + u * self.steps_per_sample * self.step_s
-        return s >= float(self._road.s_m[-1]) - ROAD_END_MARGIN_M
+        return road_end_reached(self._road, s)
