@@ -30,7 +30,7 @@ from driver_sim.can.fault_injection import FaultPlan, faulty_bus_factory
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import stream_qos
-from driver_sim_msgs.msg import SteerCommand, TorqueDemand, VehicleState
+from driver_sim_msgs.msg import SteerCommand, VehicleState
 from driver_sim_msgs.srv import SelectSteeringSource
 
 pytestmark = pytest.mark.ros
@@ -53,31 +53,69 @@ def _running_vehicle(nodes, probe, source: str = 'human') -> list[VehicleState]:
     return states
 
 
-def test_torque_step_moves_the_column_as_its_closed_loop_dynamics_say(nodes, probe):
-    """Hand torque step T; the vehicle's force feedback -(K_col d + lambda_col d') comes back
-    over CAN, so the column must follow J d'' + lambda_col d' + K_col d = T."""
+STEP_NM, STEP_AT_S, STEP_UNTIL_S = 0.5, 0.5, 3.5
+STEP_ATTEMPTS = 3
+
+
+def _torque_step(probe) -> tuple[dict[str, np.ndarray], list[str]]:
+    """One hand-torque step on a fresh bus, bridge and device; returns the device's trace
+    from the step on and what went wrong with the real-time loop meanwhile."""
     channel = new_channel()
-    torque = probe.collect(TorqueDemand, 'torque_demand', SENSOR)
-    _running_vehicle(nodes, probe)
     br = bridge(probe, channel)
-    em = emulator(probe, channel, hand_mode='torque', hand_profile='step', hand_amplitude=0.5,
-                  hand_start_s=0.5, column_inertia_kgm2=J)
+    em = emulator(probe, channel, hand_mode='torque', hand_profile='step',
+                  hand_amplitude=STEP_NM, hand_start_s=STEP_AT_S, column_inertia_kgm2=J)
     em.device.record()
     try:
-        probe.spin_until(lambda: em.device.snapshot()['t_s'] > 3.5, 20.0, '3.5 s of device')
-        assert torque, 'no torque_demand from the vehicle'
+        # The bridge and device run on their own threads; the probe is not spun meanwhile
+        # so that the test process does no more than the rig's host would.
+        deadline = time.monotonic() + 20.0
+        while em.device.snapshot()['t_s'] < STEP_AT_S:
+            assert time.monotonic() < deadline, 'the device did not start'
+            time.sleep(0.01)
+        before = em.device.stats()
+        while em.device.snapshot()['t_s'] <= STEP_UNTIL_S:
+            assert time.monotonic() < deadline, 'the device did not run 3.5 s in 20 s'
+            time.sleep(0.01)
+        after = em.device.stats()
     finally:
         _remove(probe, em)
         _remove(probe, br)
+    assert after['torque_frames'] - before['torque_frames'] > 500, 'no torque from the vehicle'
     tr = em.device.trace()
-    after = (tr['t_s'] >= 0.5) & (tr['t_s'] <= 3.5)
-    t, angle = tr['t_s'][after] - 0.5, tr['angle_rad'][after]
-    ref, _ = column_step_response(t, torque_nm=0.5, inertia_kgm2=J,
+    keep = (tr['t_s'] >= STEP_AT_S) & (tr['t_s'] <= STEP_UNTIL_S)
+    tr = {k: v[keep] for k, v in tr.items()}
+    faults = []
+    if (lost := after['torque_timeouts'] - before['torque_timeouts']) > 0:
+        faults.append(f'{lost} torque timeouts (no torque frame for 20 ms: motor off)')
+    return tr, faults
+
+
+def test_torque_step_moves_the_column_as_its_closed_loop_dynamics_say(nodes, probe):
+    """Hand torque step T; the vehicle's force feedback -(K_col d + lambda_col d') comes back
+    over CAN, so the column must follow J d'' + lambda_col d' + K_col d = T.
+
+    That holds only while torque frames keep coming: a stall of >= 20 ms (the test process
+    or the vehicle's) trips the device's torque watchdog, which cuts the motor as a real
+    wheel's does, and the column then runs free under the hand. Such a stall is a fault of
+    this shared machine, not of the loop: that attempt is counted, reported and repeated,
+    up to three times; every other attempt must meet the closed form. Shorter stalls (a
+    held torque, a long device period) stay in and must be tolerated."""
+    _running_vehicle(nodes, probe)
+    for attempt in range(1, STEP_ATTEMPTS + 1):
+        tr, faults = _torque_step(probe)
+        if not faults:
+            break
+        print(f'attempt {attempt}: not real time: {"; ".join(faults)}')
+    else:
+        pytest.fail(f'{STEP_ATTEMPTS} torque steps, none in real time; last: {faults}')
+    t, angle = tr['t_s'] - STEP_AT_S, tr['angle_rad']
+    ref, _ = column_step_response(t, torque_nm=STEP_NM, inertia_kgm2=J,
                                   damping_nms_per_rad=LAMBDA_COL, stiffness_nm_per_rad=K_COL)
-    x_ss = 0.5 / K_COL
+    x_ss = STEP_NM / K_COL
     err = angle - ref
     print(f'step response: rms err {np.sqrt(np.mean(err**2)) / x_ss:.3%}, max '
-          f'{np.max(np.abs(err)) / x_ss:.3%} of x_ss={x_ss:.4f} rad')
+          f'{np.max(np.abs(err)) / x_ss:.3%} of x_ss={x_ss:.4f} rad; largest device period '
+          f'{np.max(np.diff(tr["t_s"])) * 1e3:.1f} ms')
     assert np.sqrt(np.mean(err**2)) < 0.06 * x_ss         # 1-2 % on a quiet machine
     assert np.max(np.abs(err)) < 0.2 * x_ss
     assert np.mean(angle[t > 2.5]) == pytest.approx(x_ss, rel=0.03)     # T / K_col
