@@ -53,7 +53,7 @@ def _running_vehicle(nodes, probe, source: str = 'human') -> list[VehicleState]:
     return states
 
 
-STEP_NM, STEP_AT_S, STEP_UNTIL_S = 0.5, 0.5, 3.5
+STEP_NM, STEP_AT_S, STEP_UNTIL_S = 0.5, 1.0, 4.0
 STEP_ATTEMPTS = 3
 
 
@@ -74,7 +74,7 @@ def _torque_step(probe) -> tuple[dict[str, np.ndarray], list[str]]:
             time.sleep(0.01)
         before = em.device.stats()
         while em.device.snapshot()['t_s'] <= STEP_UNTIL_S:
-            assert time.monotonic() < deadline, 'the device did not run 3.5 s in 20 s'
+            assert time.monotonic() < deadline, 'the device did not run 4 s in 20 s'
             time.sleep(0.01)
         after = em.device.stats()
     finally:
@@ -85,8 +85,20 @@ def _torque_step(probe) -> tuple[dict[str, np.ndarray], list[str]]:
     keep = (tr['t_s'] >= STEP_AT_S) & (tr['t_s'] <= STEP_UNTIL_S)
     tr = {k: v[keep] for k, v in tr.items()}
     faults = []
+    # A repeated attempt's fresh column is pushed briefly by the torque for the vehicle's
+    # held wheel angle; the closed form is from rest.
+    if abs(tr['angle_rad'][0]) > 0.01 * STEP_NM / K_COL:
+        faults.append(f"column not at rest at the step ({tr['angle_rad'][0]:.4f} rad)")
     if (lost := after['torque_timeouts'] - before['torque_timeouts']) > 0:
-        faults.append(f'{lost} torque timeouts (no torque frame for 20 ms: motor off)')
+        faults.append(f"{lost} device torque timeouts (no torque frame for 20 ms)")
+    # The bridge's own watchdog (no torque_demand from the vehicle for 20 ms) sends zero
+    # torque with the enable bit clear. Either way the motor applies exactly 0 once the
+    # feedback -(K d + lambda d') has come back, which that feedback never gives (before
+    # it comes back, the loop's latency after the step, the demand is the exact 0 of rest).
+    torque = tr['motor_torque_nm']
+    back = np.flatnonzero(torque != 0.0)
+    if back.size and (cut := int(np.sum(torque[back[0]:] == 0.0))) > 0:
+        faults.append(f'motor cut for {cut} ticks')
     return tr, faults
 
 
@@ -94,12 +106,13 @@ def test_torque_step_moves_the_column_as_its_closed_loop_dynamics_say(nodes, pro
     """Hand torque step T; the vehicle's force feedback -(K_col d + lambda_col d') comes back
     over CAN, so the column must follow J d'' + lambda_col d' + K_col d = T.
 
-    That holds only while torque frames keep coming: a stall of >= 20 ms (the test process
-    or the vehicle's) trips the device's torque watchdog, which cuts the motor as a real
-    wheel's does, and the column then runs free under the hand. Such a stall is a fault of
-    this shared machine, not of the loop: that attempt is counted, reported and repeated,
-    up to three times; every other attempt must meet the closed form. Shorter stalls (a
-    held torque, a long device period) stay in and must be tolerated."""
+    That holds only while torque keeps coming: a stall of >= 20 ms (of the test process or
+    the vehicle's) trips the device's torque watchdog or the bridge's torque_demand one,
+    which cut the motor as a real rig's do, and the column then runs free under the hand.
+    Such a stall is a fault of this shared machine, not of the loop: that attempt is
+    reported and repeated, up to three times; every other attempt must meet the closed
+    form. Shorter stalls (a held torque, a long device period) stay in and must be
+    tolerated."""
     _running_vehicle(nodes, probe)
     for attempt in range(1, STEP_ATTEMPTS + 1):
         tr, faults = _torque_step(probe)
