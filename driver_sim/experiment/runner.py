@@ -235,8 +235,10 @@ class ExperimentRunner:
             group.check()
             node.spin(0.05)
             if not node.started and time.monotonic() - started > 120.0:
-                raise ExperimentError(f'trial {trial.index} did not start within 120 s; '
-                                      f'see {self.run_dir / "logs"}')
+                raise ExperimentError(
+                    f'trial {trial.index} did not start within 120 s; vehicle_dynamics '
+                    "reports on /diagnostics what it waits for (nodes not ready, or a human "
+                    f'wheel sending no steer_cmd); see {self.run_dir / "logs"}')
         if trial.speed_mps <= 0.0 and node.elapsed_s >= trial.time_limit_s - 1e-6:
             self._say(f'trial {trial.index}: stopped after {trial.time_limit_s:g} s before '
                       'the end of the road (max_duration_s)')

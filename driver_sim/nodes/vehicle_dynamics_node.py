@@ -84,6 +84,8 @@ class VehicleDynamicsNode(Node):
                                   'next timer tick'),
             await_pedals=declare(self, 'await_pedals', False, 'accelerated free-speed trials: '
                                  "also wait for the virtual driver's pedals at each instant"),
+            await_wheel=declare(self, 'await_wheel', True, 'real time, human source: start '
+                                'a trial only once the wheel\'s steer input is fresh'),
             auto_start=declare(self, 'auto_start', True, 'start when a road arrives '
                                '(standalone)'),
             fixed_speed_mps=declare(self, 'fixed_speed_mps', 20.0, 'standalone speed [m/s]; '
@@ -180,7 +182,7 @@ class VehicleDynamicsNode(Node):
         stale = stats['stale_ticks'] > 0 and self._sched.loop.running
         level = 1 if stale or stats['refused_steer'] else 0
         waiting = self._sched.waiting_for
-        text = f' waiting for {waiting}' if waiting else ''
+        text = f', waiting for {", ".join(waiting)}' if waiting else ''
         return level, f'{self._mode}, source {self._sched.source}{text}', dict(stats)
 
 

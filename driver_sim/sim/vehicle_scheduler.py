@@ -9,6 +9,8 @@ vehicle_dynamics feeds every input and clock event to a `VehicleScheduler` and p
   are run at each timer callback, catching up after a hiccup (an overrun); with
   ``tick_on_input`` a human's wheel frame runs the step it falls in at once and, while
   frames flow, the timer keeps one step behind; inputs older than their timeout are stale;
+  with ``await_wheel`` a human-steered trial starts only once the wheel's input is fresh,
+  so no trial begins on a wheel whose nodes are still starting (or dead);
 * **lock-step** (accelerated): at each driver instant the vehicle waits for the inputs of
   that instant (the virtual driver's steer, and its pedals in free-speed trials) and for
   the monitor's and recorder's acknowledgements, then runs as fast as it can.
@@ -83,6 +85,9 @@ class SchedulerParams:
         Real time, human wheel: a frame runs the step it falls in at once.
     await_pedals : bool
         Lock-step free-speed trials: also wait for the pedals of each instant.
+    await_wheel : bool
+        Real time, human source: start a trial only when the wheel's steer input is fresh
+        (younger than its timeout), so tick 0 already has the wheel.
     auto_start : bool
         Start a trial when a road arrives with no trial event (standalone use).
     fixed_speed_mps : float
@@ -97,6 +102,7 @@ class SchedulerParams:
     pose_every: int = 10
     tick_on_input: bool = True
     await_pedals: bool = False
+    await_wheel: bool = True
     auto_start: bool = True
     fixed_speed_mps: float = 20.0
 
@@ -145,6 +151,8 @@ class VehicleScheduler:
             return []
         self.loop.set_steer(angle_rad, rate_radps)
         self._last_input_s = now_s
+        if self._pending is not None:          # the trial may have waited for the wheel
+            return self._try_start(now_s)
         out: list[Output] = []
         if (self.params.tick_on_input and not self.params.lockstep and source == 'human'
                 and self._rt_start is None):
@@ -212,17 +220,35 @@ class VehicleScheduler:
 
     @property
     def waiting_for(self) -> tuple[str, ...]:
-        """Nodes a pending trial still waits for (diagnostics)."""
-        return self.gate.missing() if self._pending else ()
+        """Nodes (and the wheel's input) a pending trial still waits for (diagnostics)."""
+        if self._pending is None:
+            return ()
+        return self.gate.missing() + (('steer_cmd from the human wheel',)
+                                      if self._waits_for_wheel() else ())
+
+    @property
+    def _wheel_gated(self) -> bool:
+        """A trial start waits for the wheel: real time, `await_wheel`, human source."""
+        p = self.params
+        return not p.lockstep and p.await_wheel and self.source == 'human'
+
+    def _waits_for_wheel(self, now_s: float | None = None) -> bool:
+        """The start is wheel-gated and the wheel's input is missing (or, at `now_s`,
+        older than its timeout)."""
+        last = self._last_input_s
+        return self._wheel_gated and (last is None or (
+            now_s is not None and now_s - last > self.params.timeouts_s['human']))
 
     # -- the loop ---------------------------------------------------------------------
     def _try_start(self, now_s: float) -> list[Output]:
         p = self._pending
-        if p is None or p.index not in self._roads or not self.gate.all_ready():
+        if (p is None or p.index not in self._roads or not self.gate.all_ready()
+                or self._waits_for_wheel(now_s)):
             return []
         self._pending = None
         self.stats['trials'] += 1
-        self._last_input_s = None
+        if not self._wheel_gated:
+            self._last_input_s = None       # inputs before the start are not this trial's
         if not self.params.lockstep:      # tick 0 at the next timer callback (its phase)
             self._rt_start = p
             return []

@@ -40,17 +40,43 @@ K_COL = DEFAULT_VEHICLE.column_stiffness_nm_per_rad
 LAMBDA_COL = DEFAULT_VEHICLE.column_damping_nms_per_rad
 
 
-def _vehicle(nodes, source: str = 'human'):
+def _vehicle(nodes, source: str = 'human', *, await_wheel: bool = True):
     return nodes.start('vehicle_dynamics', '--params-file', str(PARAMS / 'vehicle.yaml'),
-                       '-p', f'steer_source:={source}', '-p', 'fixed_speed_mps:=20.0')
+                       '-p', f'steer_source:={source}', '-p', 'fixed_speed_mps:=20.0',
+                       '-p', f'await_wheel:={str(await_wheel).lower()}')
 
 
 def _running_vehicle(nodes, probe, source: str = 'human') -> list[VehicleState]:
+    """A vehicle already driving, that the tests attach wheels to and detach them from."""
     states = probe.collect(VehicleState, 'vehicle_state', SENSOR)
-    _vehicle(nodes, source)
+    _vehicle(nodes, source, await_wheel=False)
     publish_road(probe)
     probe.spin_until(lambda: len(states) > 20, 30.0, 'the vehicle running')
     return states
+
+
+def test_a_human_steered_trial_starts_only_once_the_wheel_is_live(nodes, probe):
+    """The runner starts the CAN nodes last; the trial must not begin on a silent wheel."""
+    diags = probe.collect(DiagnosticArray, '/diagnostics', 50)
+    states = probe.collect(VehicleState, 'vehicle_state', SENSOR)
+    _vehicle(nodes)
+    publish_road(probe)
+    probe.spin_until(lambda: diag(diags, 'vehicle_dynamics') is not None, 30.0,
+                     'the vehicle up')
+    probe.spin_for(2.0)
+    assert states == []
+    assert 'waiting for' in diag(diags, 'vehicle_dynamics')[1]
+    assert 'human wheel' in diag(diags, 'vehicle_dynamics')[1]
+    channel = new_channel()
+    br = bridge(probe, channel)
+    em = emulator(probe, channel, hand_mode='angle', hand_profile='step', hand_amplitude=0.1)
+    try:
+        probe.spin_until(lambda: len(states) > 100, 10.0, 'the trial to start on the wheel')
+    finally:
+        _remove(probe, em)
+        _remove(probe, br)
+    assert states[0].tick <= 5            # the first states (best effort: one may drop)
+    assert sum(s.steer_input_stale for s in states[:100]) == 0
 
 
 STEP_NM, STEP_AT_S, STEP_UNTIL_S = 0.5, 1.0, 4.0

@@ -27,6 +27,7 @@ def test_demo_hardware_path_session_drives_a_trial_through_can(tmp_path):
     vs, steer = data.stream('vehicle_state'), data.stream('steer_cmd')
     duration = outcomes[0].trial.duration_s
     assert vs['tick'].size > 0.9 * duration * 500
+    assert not vs['steer_input_stale'][0]       # the trial started on a live wheel
     assert np.mean(vs['steer_input_stale']) < 0.02              # the wheel kept up
     assert np.all(steer['source'] == 0)                         # SOURCE_HUMAN: via CAN
     assert steer['time_s'].size > 0.9 * duration * 500          # at the frame rate

@@ -85,11 +85,46 @@ def test_real_time_runs_the_due_steps_and_counts_overruns():
 def test_a_human_wheel_frame_runs_its_step_at_once():
     s = _scheduler(lockstep=False, source='human')
     _start(s)
-    s.on_timer(100.0)
+    s.on_steer('human', 0.0, 0.0, stamp_s=0.0, stale=False, now_s=100.0 - 0.5 * H)
+    (first,) = s.on_timer(100.0)
     out = s.on_steer('human', 0.3, 0.0, stamp_s=0.0, stale=False, now_s=100.0 + 0.4 * H)
     assert [o.tick.tick for o in out] == [1] and out[0].tick.steer_rad == 0.3
     # while frames flow the timer stays one step behind them
     assert s.on_timer(100.0 + 1.5 * H) == []
+
+
+def test_a_human_steered_real_time_trial_waits_for_a_live_wheel():
+    """The CAN nodes start last: no trial may begin on a wheel that is not yet sending."""
+    s = _scheduler(lockstep=False, source='human')
+    assert _start(s) == [] and s.on_timer(100.0) == []
+    assert s.waiting_for == ('steer_cmd from the human wheel',) and s.stats['trials'] == 0
+    # a stale-flagged command (the bridge lost the wheel) and another source do not count
+    assert s.on_steer('human', 0.1, 0.0, stamp_s=0.0, stale=True, now_s=100.1) == []
+    assert s.on_steer('virtual', 0.1, 0.0, stamp_s=0.0, stale=False, now_s=100.1) is None
+    assert s.on_timer(100.2) == []
+    assert s.on_steer('human', 0.2, 0.0, stamp_s=0.0, stale=False, now_s=100.3) == []
+    assert s.waiting_for == ()
+    (first,) = s.on_timer(100.3 + 0.5 * H)        # tick 0 at the next timer callback
+    assert first.tick.tick == 0 and not first.stale and s.stats['trials'] == 1
+    out = s.on_steer('human', 0.2, 0.0, stamp_s=0.0, stale=False, now_s=100.3 + 1.4 * H)
+    assert [o.tick.tick for o in out] == [1] and out[0].tick.steer_rad == 0.2
+
+
+def test_a_wheel_silent_longer_than_its_timeout_holds_the_start():
+    s = _scheduler(lockstep=False, source='human')
+    s.on_steer('human', 0.0, 0.0, stamp_s=0.0, stale=False, now_s=99.0)   # then silent
+    s.on_road(0, ROAD, now_s=100.0)
+    s.on_trial('start', TrialSetup(0, 0.0, 20.0, 20.0, 1.0), now_s=100.0)
+    assert s.on_timer(100.0 + 0.5 * H) == [] and s.stats['trials'] == 0
+    s.on_steer('human', 0.0, 0.0, stamp_s=0.0, stale=False, now_s=100.5)
+    assert [o.tick.tick for o in s.on_timer(100.5 + 0.5 * H)] == [0]
+
+
+def test_without_await_wheel_a_human_trial_starts_on_a_silent_wheel():
+    s = _scheduler(lockstep=False, source='human', await_wheel=False)
+    _start(s)
+    (first,) = s.on_timer(100.0)
+    assert first.tick.tick == 0 and first.stale
 
 
 def test_the_trial_ends_on_its_last_tick_and_on_an_end_event():
