@@ -137,6 +137,7 @@ class VehicleScheduler:
         self._rt_start: TrialSetup | None = None    # real time: start at the next tick
         self._awaiting: set[str] = set()             # lock-step: inputs not yet in
         self._last_input_s: float | None = None
+        self._held_by_wheel = False                  # the last start try waited for it
         self.stats = {'ticks': 0, 'overruns': 0, 'stale_ticks': 0, 'refused_steer': 0,
                       'stale_pedals': 0, 'trials': 0}
 
@@ -224,7 +225,7 @@ class VehicleScheduler:
         if self._pending is None:
             return ()
         return self.gate.missing() + (('steer_cmd from the human wheel',)
-                                      if self._waits_for_wheel() else ())
+                                      if self._held_by_wheel else ())
 
     @property
     def _wheel_gated(self) -> bool:
@@ -232,18 +233,18 @@ class VehicleScheduler:
         p = self.params
         return not p.lockstep and p.await_wheel and self.source == 'human'
 
-    def _waits_for_wheel(self, now_s: float | None = None) -> bool:
-        """The start is wheel-gated and the wheel's input is missing (or, at `now_s`,
-        older than its timeout)."""
+    def _waits_for_wheel(self, now_s: float) -> bool:
+        """The start is wheel-gated and the wheel's input is missing or stale at `now_s`."""
         last = self._last_input_s
-        return self._wheel_gated and (last is None or (
-            now_s is not None and now_s - last > self.params.timeouts_s['human']))
+        self._held_by_wheel = self._wheel_gated and (
+            last is None or now_s - last > self.params.timeouts_s['human'])
+        return self._held_by_wheel
 
     # -- the loop ---------------------------------------------------------------------
     def _try_start(self, now_s: float) -> list[Output]:
         p = self._pending
-        if (p is None or p.index not in self._roads or not self.gate.all_ready()
-                or self._waits_for_wheel(now_s)):
+        no_wheel = self._waits_for_wheel(now_s)
+        if p is None or p.index not in self._roads or not self.gate.all_ready() or no_wheel:
             return []
         self._pending = None
         self.stats['trials'] += 1

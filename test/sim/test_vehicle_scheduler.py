@@ -116,7 +116,9 @@ def test_a_wheel_silent_longer_than_its_timeout_holds_the_start():
     s.on_road(0, ROAD, now_s=100.0)
     s.on_trial('start', TrialSetup(0, 0.0, 20.0, 20.0, 1.0), now_s=100.0)
     assert s.on_timer(100.0 + 0.5 * H) == [] and s.stats['trials'] == 0
+    assert s.waiting_for == ('steer_cmd from the human wheel',)
     s.on_steer('human', 0.0, 0.0, stamp_s=0.0, stale=False, now_s=100.5)
+    assert s.waiting_for == ()
     assert [o.tick.tick for o in s.on_timer(100.5 + 0.5 * H)] == [0]
 
 
