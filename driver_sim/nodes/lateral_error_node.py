@@ -22,6 +22,7 @@ from driver_sim.nodes.common import (
     run_node,
     stream_qos,
 )
+from driver_sim.sim.trial_readiness import TrialReadiness
 from driver_sim.sim.trial_stats import TrialStats
 from driver_sim_msgs.msg import LateralError, Road, StepAck, TrialEvent, VehicleState
 
@@ -46,7 +47,7 @@ class LateralErrorNode(Node):
         self._vehicle_width = 2.0
         self._tracker: IntrinsicLateralError | None = None
         self._last_t: float | None = None
-        self._warmup_end = 0.0
+        self._trial = TrialReadiness()
         self._stats = TrialStats(pct)
         self._counts = {'states': 0, 'departures': 0}
         Diagnostics(self, 'lateral_error_monitor', lambda: (
@@ -59,13 +60,18 @@ class LateralErrorNode(Node):
         self._vehicle_width = msg.vehicle_width_m
         self._tracker, self._last_t = None, None
         self._stats.reset()
-        self._ack.publish(convert.ack(node_name=self.get_name(), trial_index=msg.trial_index,
-                                      tick=0, status='ready', t_s=0.0))
+        if self._trial.on_road(msg.trial_index):
+            self._ready()
 
     def _on_trial(self, msg: TrialEvent) -> None:
         meta = convert.trial_from_msg(msg)
-        if meta['event'] == 'start':
-            self._warmup_end = meta['warmup_s']
+        if meta['event'] == 'start' and self._trial.on_start(meta['trial_index'], meta):
+            self._ready()
+
+    def _ready(self) -> None:
+        """Road and start event (its warm-up) in: the vehicle may start the trial."""
+        self._ack.publish(convert.ack(node_name=self.get_name(), trial_index=self._trial.index,
+                                      tick=0, status='ready', t_s=0.0))
 
     def _on_state(self, msg: VehicleState) -> None:
         if self._road is None or msg.trial_index != self._road_trial:
@@ -80,7 +86,7 @@ class LateralErrorNode(Node):
         width = self._road.local(sample.s_m)[2]
         margin = (width - self._vehicle_width) / 2.0     # lane_margin_m, section 2.1.6
         out = abs(sample.lateral_error_m) > margin       # lane_departure
-        warm = t - self._t0 < self._warmup_end
+        warm = t - self._t0 < self._trial.value(msg.trial_index, 'warmup_s', 0.0)
         if not warm:
             self._stats.add(sample.lateral_error_m, sample.heading_error_rad, out, dt)
         self._counts['states'] += 1

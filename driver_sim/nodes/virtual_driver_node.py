@@ -33,6 +33,7 @@ from driver_sim.nodes.common import (
     run_node,
     stream_qos,
 )
+from driver_sim.sim.trial_readiness import TrialReadiness
 from driver_sim_msgs.msg import (
     DriverInternals,
     Pedals,
@@ -73,8 +74,7 @@ class VirtualDriverNode(Node):
         self.create_subscription(Road, 'road', self._on_road, LATCHED_QOS)
         self.create_subscription(TrialEvent, 'trial', self._on_trial, LATCHED_QOS)
         self.create_subscription(VehicleState, 'vehicle_state_sampled', self._on_state, qos)
-        self._road, self._trial_speed, self._trial = None, 0.0, -1
-        self._trial_of_speed = -1
+        self._road, self._trial = None, TrialReadiness()
         self._driver: LqrPreviewDriver | FreeSpeedDriver | None = None
         self._speed = 0.0
         self._s_hint: float | None = None
@@ -85,24 +85,33 @@ class VirtualDriverNode(Node):
 
     def _on_trial(self, msg: TrialEvent) -> None:
         meta = convert.trial_from_msg(msg)
-        if meta['event'] == 'start':
-            self._trial_speed = meta['speed_mps']
-            self._trial_of_speed = meta['trial_index']
+        if meta['event'] == 'start' and self._trial.on_start(meta['trial_index'], meta):
+            self._ready()
 
     def _on_road(self, msg: Road) -> None:
-        self._road, self._trial = convert.road_from_msg(msg), msg.trial_index
+        self._road = convert.road_from_msg(msg)
         self._driver = None   # built at the first state: the speed is known then
         self._s_hint = None
-        if (self._speed_choice is not None and self._trial_of_speed == msg.trial_index
-                and self._trial_speed <= 0.0):   # free speed: design every band now
-            self._driver = self._build(0.0)
+        if self._trial.on_road(msg.trial_index):
+            self._ready()
+
+    @property
+    def _trial_speed(self) -> float:
+        """The trial's speed (0: free speed); 0 also standalone, with no start event."""
+        return float(self._trial.value(self._trial.index, 'speed_mps', 0.0))
+
+    def _ready(self) -> None:
+        """Road and start event in: design now if the trial is free-speed, then tell the
+        vehicle it may start."""
+        if self._speed_choice is not None and self._trial_speed <= 0.0:
+            self._driver = self._build(0.0)       # free speed: design every band now
             self._last_steer = 0.0
-        self._ack.publish(convert.ack(node_name=self.get_name(), trial_index=msg.trial_index,
+        self._ack.publish(convert.ack(node_name=self.get_name(), trial_index=self._trial.index,
                                       tick=0, status='ready', t_s=0.0))
 
     def _build(self, speed: float) -> LqrPreviewDriver | FreeSpeedDriver:
         # one noise stream per trial, reproducible from the seed
-        rng = np.random.default_rng([self._seed, self._trial])
+        rng = np.random.default_rng([self._seed, self._trial.index])
         self._speed = speed
         if self._speed_choice is not None and self._trial_speed <= 0.0:
             drv = FreeSpeedDriver(self._params, self._speed_choice, self._road,
@@ -114,7 +123,7 @@ class VirtualDriverNode(Node):
         return LqrPreviewDriver(self._params, speed, self._vehicle, rng=rng)
 
     def _on_state(self, msg: VehicleState) -> None:
-        if self._road is None or msg.trial_index != self._trial or msg.trial_done:
+        if self._road is None or msg.trial_index != self._trial.index or msg.trial_done:
             return
         if self._driver is None:
             speed = self._design_speed or self._trial_speed or msg.speed_mps

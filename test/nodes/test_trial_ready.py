@@ -1,0 +1,44 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The monitor and the virtual driver acknowledge a trial only with its road and its start.
+
+The road (road_server) and the start event (runner) come on two topics from two writers,
+in either order; the vehicle starts on the acknowledgements, so a node that acknowledged on
+the road alone could see the trial's first states before its warm-up and speed.
+"""
+
+from __future__ import annotations
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from ros_helpers import PARAMS
+
+from driver_sim.core.road_generators import straight_road
+from driver_sim.nodes import convert
+from driver_sim.nodes.common import ACK_QOS, ACK_TOPIC, LATCHED_QOS
+from driver_sim_msgs.msg import Road, StepAck, TrialEvent
+
+pytestmark = pytest.mark.ros
+NODES = ('lateral_error_monitor', 'virtual_driver')
+
+
+def test_ready_needs_both_the_road_and_the_start_event(nodes, probe):
+    acks = probe.collect(StepAck, ACK_TOPIC, ACK_QOS)
+    diags = probe.collect(DiagnosticArray, '/diagnostics', 50)
+    vehicle = ('--params-file', str(PARAMS / 'vehicle.yaml'))
+    nodes.start('lateral_error_monitor', *vehicle, '-p', 'clock_mode:=accelerated')
+    nodes.start('virtual_driver', *vehicle, '--params-file',
+                str(PARAMS / 'drivers' / 'typical.yaml'), '-p', 'clock_mode:=accelerated')
+    road = probe.node.create_publisher(Road, 'road', LATCHED_QOS)
+    road.publish(convert.road_msg(straight_road(500.0, 3.5), trial_index=4,
+                                  vehicle_width_m=2.0, t_s=0.0))
+    up = lambda: {s.name for a in diags for s in a.status} >= set(NODES)  # noqa: E731
+    probe.spin_until(up, 30.0, 'both nodes up')
+    probe.spin_for(1.0)                               # the road is theirs by now
+    ready = lambda: {a.node_name for a in acks if a.status == 'ready'  # noqa: E731
+                     and a.trial_index == 4}
+    assert ready() == set()
+    trial = probe.node.create_publisher(TrialEvent, 'trial', LATCHED_QOS)
+    trial.publish(convert.trial_event(session='s', index=4, event='start', speed_mps=20.0,
+                                      warmup_s=2.0, metadata={}, t_s=0.0))
+    probe.spin_until(lambda: ready() == set(NODES), 10.0, 'both ready for trial 4')
+    assert sum(a.status == 'ready' for a in acks) == 2            # once each
