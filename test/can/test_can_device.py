@@ -140,7 +140,14 @@ def test_bad_torque_frames_are_counted_and_ignored(host, proto):
 def test_scripted_hand_angle_appears_in_the_wheel_frames(proto):
     h = Host(proto, HandParams(mode='angle', profile='step', amplitude=0.4))
     try:
-        time.sleep(0.6)
+        # 0.6 s of the device's own time (on a loaded machine it runs behind the wall
+        # clock), then the newest frame: drain what queued meanwhile.
+        deadline = time.monotonic() + 10.0
+        while h.device.snapshot()['t_s'] < 0.6:
+            assert time.monotonic() < deadline, 'the device did not run 0.6 s in 10 s'
+            time.sleep(0.01)
+        while h.bus.recv(0.0) is not None:
+            pass
         last = h.received(0.05)['wheel'][-1]
         assert last.values['angle'] == pytest.approx(0.4, abs=0.01)
     finally:
