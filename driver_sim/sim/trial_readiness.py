@@ -44,20 +44,20 @@ class TrialReadiness:
         """The start event of trial `index`; True when this completes it (once per trial)."""
         self._select(index)
         self.start = dict(meta)
-        return self._complete()
+        return self._announce_once()
 
     def on_road(self, index: int) -> bool:
         """The road of trial `index`; True when this completes it (once per trial)."""
         self._select(index)
         self._road = True
-        return self._complete()
+        return self._announce_once()
 
     @property
     def complete(self) -> bool:
         """Both the road and the start event of `index` are in."""
         return self._road and self.start is not None
 
-    def _complete(self) -> bool:
+    def _announce_once(self) -> bool:
         if self.complete and not self._announced:
             self._announced = True
             return True
