@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -24,8 +23,15 @@ class NodeCrashedError(DriverSimError, RuntimeError):
 
 
 def pick_domain_id() -> int:
-    """A ROS_DOMAIN_ID in 1..101 (FastDDS port range), random per run."""
-    return random.SystemRandom().randint(1, 101)
+    """A ROS_DOMAIN_ID in 1..101 that no run on this machine holds now (not claimed).
+
+    For a process that will claim it itself (a runner started as a subprocess); a run in
+    this process should hold a `domains.claim_domain` instead.
+    """
+    from driver_sim.experiment.domains import claim_domain
+
+    with claim_domain() as claim:
+        return claim.domain_id
 
 
 def isolated_env(domain_id: int, log_dir: Path) -> dict[str, str]:

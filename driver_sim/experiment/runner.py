@@ -22,7 +22,8 @@ import yaml
 
 from driver_sim.errors import DriverSimError
 from driver_sim.experiment.can_session import can_node_parameters, can_processes
-from driver_sim.experiment.processes import ProcessGroup, isolated_env, pick_domain_id
+from driver_sim.experiment.domains import check_domain_id, claim_domain
+from driver_sim.experiment.processes import ProcessGroup, isolated_env
 from driver_sim.experiment.session import Session, Trial
 from driver_sim.io.params_file import params_for
 
@@ -68,7 +69,8 @@ class ExperimentRunner:
     out_dir : Path
         Bags go to ``out_dir/<session>/``, node logs and parameter files alongside.
     domain_id : int, optional
-        ROS_DOMAIN_ID; random in 1..101 by default.
+        ROS_DOMAIN_ID in 0..101; by default a free one at random. The run claims it on this
+        machine (`experiment.domains`) and refuses one that another run holds.
     storage : {'mcap', 'sqlite3'}
         Bag storage.
     progress : callable, optional
@@ -79,7 +81,8 @@ class ExperimentRunner:
                  storage: str = 'mcap', progress: Callable[[str], None] | None = None) -> None:
         self.session = session
         self.out_dir = Path(out_dir)
-        self.domain_id = domain_id if domain_id is not None else pick_domain_id()
+        #: The domain asked for (None: a free one); the run claims it for its whole length.
+        self.domain_id = None if domain_id is None else check_domain_id(domain_id)
         self.storage = storage
         self._say = progress or (lambda _line: None)
         self.run_dir = self.out_dir / session.name
@@ -163,11 +166,20 @@ class ExperimentRunner:
     # -- running ----------------------------------------------------------------------
     def run(self) -> list[TrialOutcome]:
         """Run every trial; returns where the bags are. Raises ExperimentError on failure."""
+        claim = claim_domain(self.domain_id)    # refuses a domain another run holds
+        self.domain_id = claim.domain_id
+        try:
+            return self._run_claimed()
+        finally:
+            claim.release()
+
+    def _run_claimed(self) -> list[TrialOutcome]:
         import rclpy
         from rclpy.context import Context
 
         from driver_sim.experiment.runner_node import RunnerNode
 
+        assert self.domain_id is not None
         self.run_dir.mkdir(parents=True, exist_ok=True)
         files = self._write_params()
         log_dir = self.run_dir / 'logs'

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -19,15 +18,19 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from driver_sim.experiment.processes import executable
+from driver_sim.experiment.processes import executable, pick_domain_id
 
 REPO = Path(__file__).resolve().parents[2]
 PARAMS = REPO / 'params'
 
 
 def new_domain_id() -> int:
-    """A random ROS_DOMAIN_ID (1..101); LOCALHOST discovery keeps it on this machine."""
-    return random.SystemRandom().randint(1, 101)
+    """A ROS_DOMAIN_ID (1..101) no run on this machine holds now, for a runner that claims it.
+
+    LOCALHOST discovery keeps it on this machine; tests that start nodes themselves hold
+    the claim for the whole test (the ``domain_id`` fixture).
+    """
+    return pick_domain_id()
 
 
 class Nodes:
