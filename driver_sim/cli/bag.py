@@ -30,10 +30,14 @@ def run(args: argparse.Namespace) -> int:
         r = salvage_bag(args.bag, args.out)
         data = {'source': str(r.source), 'output': str(r.output), 'messages': r.messages,
                 'per_topic': r.per_topic, 'truncated': r.truncated,
-                'last_time_s': r.last_time_ns * 1e-9}
+                'last_time_s': r.last_time_ns * 1e-9,
+                'skipped': [{'offset': k.offset, 'length': k.length, 'reason': k.reason}
+                            for k in r.skipped]}
         text = (f'recovered {r.messages} messages into {r.output}'
                 + (' (the source ended in a partial record)' if r.truncated else '')
-                + ''.join(f'\n  {t}: {n}' for t, n in sorted(r.per_topic.items())))
+                + ''.join(f'\n  {t}: {n}' for t, n in sorted(r.per_topic.items()))
+                + ''.join(f'\n  skipped {k.length} bytes at {k.offset}: {k.reason}'
+                          for k in r.skipped))
         emit(data, as_json=args.json, text=text)
         return 0
     m = read_bag_metadata(args.bag)

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import json
 import os
+import struct
+import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -119,6 +121,8 @@ class BagWriter:
         for k, v in (custom_data or {}).items():
             self._writer.set_custom_data(k, v)
         self._writer.open()
+        if storage == 'mcap':
+            _write_chunk_crcs(self._writer.storage)
         store = typestore()
         self._conns = {t: self._writer.add_connection(t, mt, typestore=store)
                        for t, mt in topics.items()}
@@ -149,6 +153,34 @@ class BagWriter:
         """Finish the bag (index, summary, metadata.yaml)."""
         if self._writer.storage is not None:
             self._writer.close()
+
+
+#: Offset of a chunk record's uncompressed_crc field from the record's start (MCAP spec:
+#: opcode u8, record length u64, message_start_time u64, message_end_time u64,
+#: uncompressed_size u64, then uncompressed_crc u32).
+_CHUNK_CRC_OFFSET = 1 + 8 + 8 + 8 + 8
+
+
+def _write_chunk_crcs(storage: Any) -> None:
+    """Make rosbags' MCAP writer fill in each chunk's CRC-32 (it writes 0: "unchecked").
+
+    With the CRC, a flipped bit in a chunk is detected by every reader (rosbags, the mcap
+    package, ``driver-sim bag salvage``) instead of decoding silently into wrong values.
+    The chunk's bytes are hashed before rosbags writes it, and the CRC field is patched in
+    place afterwards; everything else rosbags writes is left as it is.
+    """
+    close_chunk = storage.close_chunk
+
+    def close_chunk_with_crc() -> None:
+        crc = zlib.crc32(storage.chunk.bio.getbuffer())
+        start = storage.bio.tell()
+        close_chunk()
+        end = storage.bio.tell()
+        storage.bio.seek(start + _CHUNK_CRC_OFFSET)
+        storage.bio.write(struct.pack('<I', crc))
+        storage.bio.seek(end)
+
+    storage.close_chunk = close_chunk_with_crc
 
 
 @dataclass(frozen=True, slots=True)

@@ -11,8 +11,10 @@ rosbags. The original is never modified.
 
 from __future__ import annotations
 
+import io
 import json
 import sqlite3
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,7 +25,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from driver_sim.errors import BagFormatError, ConfigError
 from driver_sim.io.bag import TRIAL_METADATA_KEY
 
-__all__ = ['SalvageReport', 'salvage_bag']
+__all__ = ['SalvageReport', 'SkippedRegion', 'salvage_bag']
 
 
 @dataclass(frozen=True, slots=True)
@@ -44,6 +46,8 @@ class SalvageReport:
         The source ended in an incomplete record (some tail data was lost).
     last_time_ns : int
         Log time of the last recovered message.
+    skipped : tuple of SkippedRegion
+        Damaged parts of the source that were left out (empty for a clean kill).
     """
 
     source: Path
@@ -52,40 +56,158 @@ class SalvageReport:
     per_topic: dict[str, int]
     truncated: bool
     last_time_ns: int
+    skipped: tuple[SkippedRegion, ...] = ()
 
 
 def _storage_file(bag: Path) -> tuple[str, Path]:
     for ext, kind in (('.mcap', 'mcap'), ('.db3', 'sqlite3')):
-        files = sorted(bag.glob(f'*{ext}'))
+        files = sorted(f for f in bag.glob(f'*{ext}') if f.is_file())
         if files:
             return kind, files[0]
     raise BagFormatError(f'{bag} holds no .mcap or .db3 file; nothing to salvage')
 
 
-def _read_mcap(path: Path) -> tuple[dict[int, Any], dict[int, Any], list[Any], bool]:
-    from mcap.exceptions import McapError
-    from mcap.records import Channel, Message, Schema
-    from mcap.stream_reader import StreamReader
+_MAGIC = b'\x89MCAP0\r\n'
+#: MCAP opcodes (spec): records the scan understands, and those it only steps over.
+_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_DATA_END, _OP_FOOTER = 3, 4, 5, 6, 15, 2
+_OP_MAX = 0x0F
+_HEAD = 9          # opcode u8 + record length u64
 
+
+def _frame(buf: memoryview, pos: int) -> tuple[int, int] | None:
+    """(opcode, end) of a plausible record at `pos`, or None (unknown opcode, length past
+    the end of the file: corrupt or truncated bytes)."""
+    if pos + _HEAD > len(buf):
+        return None
+    op = buf[pos]
+    (length,) = struct.unpack_from('<Q', buf, pos + 1)
+    if not 1 <= op <= _OP_MAX or length > len(buf) - pos - _HEAD:
+        return None
+    return op, pos + _HEAD + length
+
+
+def _chunk_records(body: memoryview) -> list[Any]:
+    """The records in a chunk record's body; any damage (CRC mismatch included) raises."""
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Chunk
+    from mcap.stream_reader import breakup_chunk
+
+    chunk = Chunk.read(ReadDataStream(io.BytesIO(bytes(body))))
+    return breakup_chunk(chunk, validate_crc=True)
+
+
+def _resync(buf: memoryview, start: int) -> int | None:
+    """The next offset >= `start` where an intact chunk record (or the data end) begins."""
+    raw = buf.obj if isinstance(buf.obj, bytes) else bytes(buf)
+    pos = start
+    while True:
+        nxt = [p for p in (raw.find(bytes([_OP_CHUNK]), pos), raw.find(bytes([_OP_DATA_END]),
+                                                                        pos)) if p >= 0]
+        if not nxt:
+            return None
+        pos = min(nxt)
+        frame = _frame(buf, pos)
+        if frame is not None:
+            op, end = frame
+            if op == _OP_DATA_END and end - pos == _HEAD + 4:
+                return pos
+            if op == _OP_CHUNK:
+                try:
+                    _chunk_records(buf[pos + _HEAD:end])
+                    return pos
+                except Exception:   # noqa: BLE001 - any failure: not a chunk start
+                    pass
+        pos += 1
+
+
+@dataclass(frozen=True, slots=True)
+class SkippedRegion:
+    """Bytes of the source that salvage could not use.
+
+    Attributes
+    ----------
+    offset : int
+        Where they start in the storage file [bytes].
+    length : int
+        How many [bytes].
+    reason : str
+        Why (e.g. ``chunk: crc validation failed``, ``unreadable bytes``).
+    """
+
+    offset: int
+    length: int
+    reason: str
+
+
+def _read_mcap(path: Path) -> tuple[dict[int, Any], dict[int, Any], list[Any],
+                                    list[SkippedRegion], bool]:
+    """Every intact record of an MCAP file, however damaged the rest.
+
+    Records are framed by hand (opcode, length) with bounds checks, chunks decoded and
+    CRC-checked by the ``mcap`` package; a damaged record or region is skipped and reported,
+    and the scan resumes at the next intact chunk. Returns (schemas, channels, messages,
+    skipped regions, truncated: the file ended inside a record or without a footer).
+    """
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Channel, Message, Schema
+
+    buf = memoryview(path.read_bytes())
     schemas: dict[int, Any] = {}
     channels: dict[int, Any] = {}
     messages: list[Any] = []
-    truncated = False
-    with path.open('rb') as f:
+    skipped: list[SkippedRegion] = []
+    pos = len(_MAGIC) if bytes(buf[:len(_MAGIC)]) == _MAGIC else 0
+    if pos == 0:
+        skipped.append(SkippedRegion(0, 0, 'no MCAP magic at the start'))
+    footer = False
+
+    def take(records: list[Any]) -> None:
+        for rec in records:
+            if isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                channels[rec.id] = rec
+            elif isinstance(rec, Message):
+                messages.append(rec)
+
+    while pos < len(buf):
+        frame = _frame(buf, pos)
+        if frame is None:
+            nxt = _resync(buf, pos + 1)
+            end = len(buf) if nxt is None else nxt
+            skipped.append(SkippedRegion(pos, end - pos, 'unreadable bytes (no record frame)'))
+            if nxt is None:
+                break
+            pos = nxt
+            continue
+        op, end = frame
+        body = buf[pos + _HEAD:end]
         try:
-            for rec in StreamReader(f, validate_crcs=True).records:
-                if isinstance(rec, Schema):
-                    schemas[rec.id] = rec
-                elif isinstance(rec, Channel):
-                    channels[rec.id] = rec
-                elif isinstance(rec, Message):
-                    messages.append(rec)
-        except (McapError, EOFError, ValueError, OSError) as err:
-            truncated = True
-            if not messages and not channels:
-                raise BagFormatError(f'{path} has no complete MCAP record to recover '
-                                     f'({type(err).__name__}: {err})') from err
-    return schemas, channels, messages, truncated
+            if op == _OP_CHUNK:
+                take(_chunk_records(body))
+            elif op in (_OP_SCHEMA, _OP_CHANNEL):
+                cls = Schema if op == _OP_SCHEMA else Channel
+                take([cls.read(ReadDataStream(io.BytesIO(bytes(body))))])
+            elif op == _OP_MESSAGE:
+                take([Message.read(ReadDataStream(io.BytesIO(bytes(body))), len(body))])
+        except Exception as err:   # noqa: BLE001 - any damage: skip this record, say why
+            name = {_OP_CHUNK: 'chunk', _OP_SCHEMA: 'schema', _OP_CHANNEL: 'channel',
+                    _OP_MESSAGE: 'message'}[op]
+            skipped.append(SkippedRegion(pos, end - pos, f'{name}: {type(err).__name__}: '
+                                                         f'{err}'))
+        pos = end
+        if op == _OP_FOOTER:
+            footer = True
+            break
+    known = {cid for cid, ch in channels.items() if ch.schema_id in schemas}
+    orphans = [m for m in messages if m.channel_id not in known]
+    if orphans:
+        skipped.append(SkippedRegion(0, 0, f'{len(orphans)} messages of channels whose '
+                                           'definition was lost'))
+    if not messages and not channels:
+        raise BagFormatError(f'{path} has no intact MCAP record to recover'
+                             + (f' ({skipped[0].reason})' if skipped else ''))
+    return schemas, channels, messages, skipped, not footer
 
 
 def salvage_bag(bag: str | Path, out: str | Path | None = None) -> SalvageReport:
@@ -106,7 +228,7 @@ def salvage_bag(bag: str | Path, out: str | Path | None = None) -> SalvageReport
     Raises
     ------
     BagFormatError
-        If nothing can be read.
+        If nothing can be read (the message says why).
     ConfigError
         If `out` exists already.
     """
@@ -121,8 +243,9 @@ def salvage_bag(bag: str | Path, out: str | Path | None = None) -> SalvageReport
     conns: list[tuple[str, str, str]] = []      # (topic, type, msgdef) per source id
     rows: list[tuple[int, int, bytes]] = []     # (source id, t_ns, data)
     truncated = False
+    skipped: list[SkippedRegion] = []
     if kind == 'mcap':
-        schemas, channels, messages, truncated = _read_mcap(path)
+        schemas, channels, messages, skipped, truncated = _read_mcap(path)
         index = {}
         for cid, ch in channels.items():
             sch = schemas.get(ch.schema_id)
@@ -162,8 +285,12 @@ def salvage_bag(bag: str | Path, out: str | Path | None = None) -> SalvageReport
         topic = conns[i][0]
         per_topic[topic] = per_topic.get(topic, 0) + 1
         if topic == 'trial' and trial is None:
-            msg = store.deserialize_cdr(data, conns[i][1])
-            trial = json.loads(msg.metadata_json or '{}')
+            try:
+                msg = store.deserialize_cdr(data, conns[i][1])
+                trial = json.loads(msg.metadata_json or '{}')
+            except Exception as err:   # noqa: BLE001 - a damaged event (a bag without CRCs)
+                skipped.append(SkippedRegion(0, 0, f'trial event undecodable ({err})'))
+                continue
             trial.update(session=msg.session, trial_index=int(msg.trial_index),
                          speed_mps=float(msg.speed_mps), warmup_s=float(msg.warmup_s))
     if trial is not None:
@@ -171,4 +298,4 @@ def salvage_bag(bag: str | Path, out: str | Path | None = None) -> SalvageReport
         writer.set_custom_data(TRIAL_METADATA_KEY, json.dumps(trial, default=str))
     writer.close()
     last = max((r[1] for r in rows), default=0)
-    return SalvageReport(src, dst, len(rows), per_topic, truncated, last)
+    return SalvageReport(src, dst, len(rows), per_topic, truncated, last, tuple(skipped))
