@@ -25,7 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Export or show."""
-    store = ResultsStore(args.store)
+    store = ResultsStore(args.store, readonly=True)
     try:
         if args.action == 'export':
             n = store.export_csv(args.csv)

@@ -13,7 +13,7 @@ column                 type     meaning
 =====================  =======  ===============================================================
 job_key                TEXT     unique: sha256 of bag fingerprint, model, delay(s), options
 bag_path               TEXT     the bag directory
-bag_fingerprint        TEXT     sha256 of the bag's storage file size + first/last MiB
+bag_fingerprint        TEXT     sha256 of the bag's storage files (names, sizes, every byte)
 session, subject       TEXT     from the trial metadata
 track, trial_index     INTEGER
 speed_mps, width_m     REAL     trial speed U and lane width W
@@ -89,23 +89,60 @@ class ResultsStore:
     ----------
     path : str or Path
         SQLite file.
+    readonly : bool, optional
+        Open an existing store for reading only (``results show``, ``export``, ``report``):
+        a missing file is an error, never an empty new store.
+
+    Raises
+    ------
+    ConfigError
+        If the file is not a results store, has an older schema, does not exist (with
+        `readonly`), or cannot be written (without it): checked here, before any fit runs.
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, *, readonly: bool = False) -> None:
         self.path = Path(path)
+        self.readonly = readonly
+        if readonly and not self.path.is_file():
+            raise ConfigError(f'results store {self.path} does not exist; give the --store '
+                              'that driver-sim identify wrote')
         try:
-            self._db = sqlite3.connect(self.path, timeout=30.0)
-            self._db.execute(
-                'CREATE TABLE IF NOT EXISTS fits (id INTEGER PRIMARY KEY, '
-                + ', '.join(f'{c} {t}' for c, t in COLUMNS) + ')')
-            self._db.execute('CREATE INDEX IF NOT EXISTS fits_model ON fits (model, delay_s)')
+            if readonly:
+                self._db = sqlite3.connect(f'{self.path.resolve().as_uri()}?mode=ro',
+                                           uri=True, timeout=30.0)
+            else:
+                self._db = sqlite3.connect(self.path, timeout=30.0)
+                self._db.execute(
+                    'CREATE TABLE IF NOT EXISTS fits (id INTEGER PRIMARY KEY, '
+                    + ', '.join(f'{c} {t}' for c, t in COLUMNS) + ')')
+                self._db.execute('CREATE INDEX IF NOT EXISTS fits_model ON fits '
+                                 '(model, delay_s)')
             have = {r[1] for r in self._db.execute('PRAGMA table_info(fits)')}
+        except sqlite3.OperationalError as err:
+            raise ConfigError(f'cannot open results store {self.path} ({err}); choose a '
+                              'writable --store path') from err
         except sqlite3.DatabaseError as err:
             raise ConfigError(f'{self.path} is not a driver_sim results store ({err})') from err
+        if not have:
+            raise ConfigError(f'{self.path} is not a driver_sim results store (no fits table)')
         missing = [c for c in _NAMES if c not in have]
         if missing:
             raise ConfigError(f'{self.path} has an older schema (missing {missing}); use a new '
                               'store file')
+        if not readonly:
+            self._check_writable()
+
+    def _check_writable(self) -> None:
+        """Write and roll back one row: a store that cannot take results fails now."""
+        try:
+            self._db.execute('BEGIN IMMEDIATE')
+            self._db.execute('INSERT INTO fits (job_key) VALUES (?)', ('__write_probe__',))
+        except sqlite3.OperationalError as err:
+            raise ConfigError(f'results store {self.path} cannot be written ({err}); fix its '
+                              'permissions or choose another --store; nothing was fitted') \
+                from err
+        finally:
+            self._db.rollback()
 
     def done_keys(self) -> set[str]:
         """job_key of every row already stored (finished or failed)."""

@@ -9,8 +9,10 @@
    has a sample at every ``t_k`` (a virtual driver's commands, the states at its instants)
    those samples are used as they are.
 3. The steering-wheel angle is the accepted source's ``steer_cmd`` (the human wheel or the
-   virtual driver), falling back to the angle the vehicle applied; its rate is the central
-   difference at T.
+   virtual driver): the driver's own command is what is identified. A bag without it is an
+   error unless ``allow_applied_steer``, which takes the angle the vehicle applied instead
+   and says so in the metadata (``steer_source: applied``; identify flags such fits
+   ``applied_steer``). Its rate is the central difference at T.
 4. The preview offsets a driver would have seen are computed from the recorded pose and the
    recorded road with the core's preview algorithm (section 3.4.2): a human publishes none.
 """
@@ -74,7 +76,8 @@ def resample_at(t: FloatArray, x: FloatArray, t_new: FloatArray, *,
 
 def identification_data_from_trial(trial: TrialData, *, sample_period_s: float = 0.05,
                                    preview_time_s: float = 4.0,
-                                   skip_s: float | None = None) -> IdentificationData:
+                                   skip_s: float | None = None,
+                                   allow_applied_steer: bool = False) -> IdentificationData:
     """The driver's inputs and output of a recorded trial, ready for identification.
 
     Parameters
@@ -87,6 +90,9 @@ def identification_data_from_trial(trial: TrialData, *, sample_period_s: float =
         Preview computed for each sample [s] (4.0; the models use at most this).
     skip_s : float, optional
         Leading data to drop [s]; default the trial's ``warmup_s`` (10 s, section 5.1.2).
+    allow_applied_steer : bool, optional
+        Without a usable ``steer_cmd`` of the accepted source, fit the angle the vehicle
+        applied (``metadata['steer_source'] = 'applied'``) instead of raising.
 
     Returns
     -------
@@ -96,7 +102,8 @@ def identification_data_from_trial(trial: TrialData, *, sample_period_s: float =
     Raises
     ------
     BagFormatError
-        If the bag lacks the vehicle states or the road (the message lists what it has).
+        If the bag lacks the vehicle states or the road (the message lists what it has), or
+        the accepted source's ``steer_cmd`` (unless `allow_applied_steer`).
     ConfigError
         If the trial is not at a fixed speed, or too short for the preview and warm-up.
     """
@@ -132,9 +139,20 @@ def identification_data_from_trial(trial: TrialData, *, sample_period_s: float =
     yaw = np.interp(tk, t, np.unwrap(vs['yaw_rad']))
     if cmd is not None and cmd[0][0] <= tk[0] + 1e-6:
         steer = resample_at(cmd[0], cmd[1], tk, sample_period_s=period)
-    else:   # no usable command stream: the angle the vehicle applied
+        meta['steer_source'] = 'steer_cmd'
+    elif allow_applied_steer:   # no usable command stream: the angle the vehicle applied
         steer = resample_at(t, vs['steer_wheel_angle_rad'].astype(float), tk,
                             sample_period_s=period)
+        meta['steer_source'] = 'applied'
+    else:
+        why = ('has no steer_cmd of the accepted source' if cmd is None else
+               f'has steer_cmd only from t = {cmd[0][0] - t0:.2f} s, after the warm-up ends '
+               f'at {skip:g} s')
+        raise BagFormatError(
+            f'{trial.path} {why} ({meta.get("steering", "?")} steering); the driver\'s own '
+            'command is what is identified. To fit the angle the vehicle applied instead '
+            '(it differs when the vehicle held or refused commands), pass '
+            '--allow-applied-steer; such fits are flagged applied_steer')
     n_p = int(round(preview_time_s / period))
     offsets = np.empty((tk.size, n_p + 1))
     hint = None

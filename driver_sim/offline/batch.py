@@ -26,8 +26,8 @@ from typing import Any
 from driver_sim.errors import ConfigError, DriverSimError
 from driver_sim.io.results_store import ResultsStore, fit_row
 
-__all__ = ['BatchSummary', 'FitJob', 'expand_bags', 'make_jobs', 'run_batch', 'run_job',
-           'split_free_speed']
+__all__ = ['BagSearch', 'BatchSummary', 'FitJob', 'bag_fingerprint', 'expand_bags', 'find_bags',
+           'make_jobs', 'run_batch', 'run_job', 'split_free_speed']
 
 #: Environment for worker processes: one BLAS thread each (the fits are small products).
 SINGLE_THREAD_ENV = {'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1',
@@ -52,6 +52,10 @@ class FitJob:
         ``'2/2'``-style order, ``'aic'``/``'bic'``, or ``'white'`` (H' = 1).
     max_iterations : int
         Iterations of model selection and noise fitting (thesis: 10 in chapter 5).
+    fingerprint : str
+        `bag_fingerprint` of the bag (the job's identity, with the options).
+    allow_applied_steer : bool
+        Fit the vehicle's applied angle when the bag has no ``steer_cmd`` (flagged).
     """
 
     bag: str
@@ -61,6 +65,7 @@ class FitJob:
     noise_order: str = '2/2'
     max_iterations: int = 10
     fingerprint: str = field(default='', compare=False)
+    allow_applied_steer: bool = False
 
     @property
     def mode(self) -> str:
@@ -73,6 +78,8 @@ class FitJob:
         """The store job_key of each row this job writes."""
         base = [self.fingerprint or self.bag, self.model, self.noise_order,
                 str(self.max_iterations), self.mode]
+        if self.allow_applied_steer:    # may fit another signal: another result
+            base.append('applied_steer')
         if self.mode == 'sweep':
             return [_key(*base, f'{d:.4f}') for d in self.delays_s]
         return [_key(*base, ','.join(f'{d:.4f}' for d in self.delays_s))]
@@ -82,36 +89,87 @@ def _key(*parts: str) -> str:
     return hashlib.sha256('|'.join(parts).encode()).hexdigest()[:32]
 
 
+def _storage_files(d: Path) -> list[Path]:
+    """The rosbag2 storage files directly in `d` (files only: a directory may be called
+    ``x.mcap``, as ``driver-sim simulate --out x.mcap`` makes)."""
+    return sorted(f for pat in ('*.mcap', '*.db3') for f in d.glob(pat) if f.is_file())
+
+
 def bag_fingerprint(bag: Path) -> str:
-    """sha256 of the storage file's size and its first and last MiB (cheap, stable)."""
-    files = sorted([*bag.glob('*.mcap'), *bag.glob('*.db3')])
+    """Content hash of a bag: sha256 over each storage file's name and every byte.
+
+    Two bags share a fingerprint only if their storage files are byte-identical, so a
+    re-recorded trial is never mistaken for one already fitted (``bench/identify.py``
+    measures the cost: hashing runs at disk/memory speed, ~1 ms per MB here).
+    """
     h = hashlib.sha256()
-    for f in files:
-        size = f.stat().st_size
-        h.update(f'{f.name}:{size}'.encode())
+    for f in _storage_files(bag):
+        h.update(f'{f.name}:{f.stat().st_size}'.encode())
         with f.open('rb') as fh:
-            h.update(fh.read(1 << 20))
-            if size > 1 << 20:
-                fh.seek(max(size - (1 << 20), 0))
-                h.update(fh.read(1 << 20))
+            h.update(hashlib.file_digest(fh, 'sha256').digest())
     return h.hexdigest()[:32]
 
 
-def expand_bags(paths: Iterable[str | Path]) -> list[Path]:
-    """Bag directories named, or found below the directories named."""
-    out: list[Path] = []
+@dataclass(frozen=True)
+class BagSearch:
+    """What `find_bags` found.
+
+    Attributes
+    ----------
+    bags : list of Path
+        Bag directories, each once, in order.
+    ignored : list of (Path, str)
+        Storage files that are not inside a bag directory, with the reason.
+    """
+
+    bags: list[Path]
+    ignored: list[tuple[Path, str]]
+
+
+def find_bags(paths: Iterable[str | Path]) -> BagSearch:
+    """Bag directories named, or found below the directories named.
+
+    A directory is a bag if it holds ``metadata.yaml``, or if it holds storage files
+    (``*.mcap``, ``*.db3``; e.g. a recording killed before it wrote its metadata) and no
+    bag lies below it. Storage files beside bag directories are reported as ignored, never
+    taken to make their whole directory one bag.
+
+    Raises
+    ------
+    ConfigError
+        If a path does not exist, is a file, or holds no bag.
+    """
+    bags: list[Path] = []
+    ignored: list[tuple[Path, str]] = []
+
+    def walk(d: Path) -> bool:
+        if (d / 'metadata.yaml').is_file():
+            bags.append(d)
+            return True
+        found = False
+        for sub in sorted(x for x in d.iterdir() if x.is_dir()):
+            found = walk(sub) or found
+        files = _storage_files(d)
+        if files and not found:
+            bags.append(d)
+            return True
+        ignored.extend((f, 'not inside a bag directory (it has bags below it)') for f in files)
+        return found
+
     for p in map(Path, paths):
         if not p.exists():
             raise ConfigError(f'{p} does not exist')
-        if any(p.glob('*.mcap')) or any(p.glob('*.db3')) or (p / 'metadata.yaml').exists():
-            out.append(p)
-            continue
-        found = sorted({f.parent for pat in ('*.mcap', '*.db3', 'metadata.yaml')
-                        for f in p.rglob(pat)})
-        if not found:
+        if not p.is_dir():
+            raise ConfigError(f'{p} is a file; a rosbag2 bag is a directory: name the '
+                              'directory that holds it (with its metadata.yaml)')
+        if not walk(p):
             raise ConfigError(f'{p} holds no bags (no .mcap, .db3 or metadata.yaml below it)')
-        out.extend(found)
-    return list(dict.fromkeys(out))
+    return BagSearch(list(dict.fromkeys(bags)), ignored)
+
+
+def expand_bags(paths: Iterable[str | Path]) -> list[Path]:
+    """The bag directories of `find_bags` (ignored stray files dropped)."""
+    return find_bags(paths).bags
 
 
 def split_free_speed(bags: Iterable[Path]) -> tuple[list[Path], list[Path]]:
@@ -146,21 +204,18 @@ def parse_delays(text: str) -> tuple[float, ...]:
 
 def make_jobs(bags: Sequence[Path], models: Sequence[str], delays_s: Sequence[float], *,
               sweep: bool, search: bool = False, noise_order: str = '2/2',
-              max_iterations: int = 10) -> list[FitJob]:
+              max_iterations: int = 10, allow_applied_steer: bool = False) -> list[FitJob]:
     """Jobs for every bag and model; each bag is fingerprinted once."""
     jobs = []
     for bag in bags:
-        fp = bag_fingerprint(bag)
+        common = {'noise_order': noise_order, 'max_iterations': max_iterations,
+                  'fingerprint': bag_fingerprint(bag),
+                  'allow_applied_steer': allow_applied_steer}
         for model in models:
-            if sweep:
-                jobs.append(FitJob(str(bag), model, tuple(delays_s), False, noise_order,
-                                   max_iterations, fp))
-            elif search:
-                jobs.append(FitJob(str(bag), model, tuple(delays_s), True, noise_order,
-                                   max_iterations, fp))
+            if sweep or search:
+                jobs.append(FitJob(str(bag), model, tuple(delays_s), search=search, **common))
             else:
-                jobs.extend(FitJob(str(bag), model, (d,), False, noise_order, max_iterations,
-                                   fp) for d in delays_s)
+                jobs.extend(FitJob(str(bag), model, (d,), **common) for d in delays_s)
     return jobs
 
 
@@ -210,7 +265,8 @@ def run_job(job: FitJob) -> list[dict[str, Any]]:
     try:
         trial = load_trial(job.bag)
         meta = dict(trial.metadata)
-        data = identification_data_from_trial(trial)
+        data = identification_data_from_trial(trial,
+                                              allow_applied_steer=job.allow_applied_steer)
         options = _options(job)
         with warnings.catch_warnings():
             warnings.simplefilter('ignore')   # doubtful fits are flagged in the rows
@@ -224,9 +280,14 @@ def run_job(job: FitJob) -> list[dict[str, Any]]:
                                             options=options)]
         software = _software()
         opts = asdict(options) if hasattr(options, '__dataclass_fields__') else {}
-        return [fit_row(r, job_key=k, bag=_bag_columns(meta, job), delay_mode=job.mode,
+        rows = [fit_row(r, job_key=k, bag=_bag_columns(meta, job), delay_mode=job.mode,
                         noise_order=job.noise_order, options=opts, software=software)
                 for k, r in zip(keys, results)]
+        if data.metadata.get('steer_source') == 'applied':   # not the driver's own command
+            for row in rows:
+                row['flags'] = ','.join(f for f in (row['flags'], 'applied_steer') if f)
+                row['status'] = 'flagged'
+        return rows
     except (DriverSimError, OSError, ValueError) as err:
         return error_rows(job, f'{type(err).__name__}: {err}', meta)
     except Exception as err:   # a bug must not stop the batch; keep the traceback

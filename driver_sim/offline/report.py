@@ -75,7 +75,7 @@ def write_report(store_path: str | Path, out_dir: str | Path, *, max_time_histor
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    store = ResultsStore(store_path)
+    store = ResultsStore(store_path, readonly=True)
     rows = [r for r in store.rows() if r['status'] != 'error']
     errors = [r for r in store.rows() if r['status'] == 'error']
     store.close()
@@ -147,7 +147,9 @@ def _time_histories(rows: list[dict[str, Any]], out: Path, limit: int) -> list[s
         if key in seen or len(figs) >= 2 * limit:
             continue
         try:
-            data = identification_data_from_trial(load_trial(r['bag_path']))
+            data = identification_data_from_trial(
+                load_trial(r['bag_path']),
+                allow_applied_steer='applied_steer' in (r.get('flags') or ''))
             with warnings.catch_warnings():
                 warnings.simplefilter('ignore')
                 pred = predict_steer(data, _params(r), delay_s=r['delay_s'])
