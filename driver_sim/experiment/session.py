@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from driver_sim.errors import ConfigError
@@ -193,8 +194,62 @@ def _resolve(path: str, base: Path) -> str:
     return str(p)
 
 
+def _number(value: Any, what: str, *, low: float = 0.0, low_open: bool = False) -> float:
+    """A finite float >= `low` (> `low` if `low_open`), or ConfigError naming `what`."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f'{what} must be a number, got {value!r}')
+    v = float(value)
+    if not np.isfinite(v) or v < low or (low_open and v == low):
+        raise ConfigError(f'{what} must be a finite number {">" if low_open else ">="} {low:g}, '
+                          f'got {value!r}')
+    return v
+
+
+def _integer(value: Any, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f'{what} must be an integer, got {value!r}')
+    return int(value)
+
+
+#: Road kinds whose shape a seed decides: a session must give every trial's seed, since a
+#: forgotten one would silently make every track the same road.
+_SEEDED_KINDS = ('random', 'chapter2')
+
+
+def _road_spec(spec: dict[str, Any], where: str) -> RoadSpec:
+    """A RoadSpec from a merged session/trial mapping, with typed values and named keys."""
+    fields = {f.name: f for f in dataclasses.fields(RoadSpec)}
+    unknown = sorted(set(spec) - set(fields))
+    if unknown:
+        raise ConfigError(f'{where} road: unknown key(s) {", ".join(unknown)}; valid keys: '
+                          f'{", ".join(fields)}')
+    kind = spec.get('kind', fields['kind'].default)
+    if kind in _SEEDED_KINDS and 'seed' not in spec:
+        raise ConfigError(f'{where} road: no seed; every {kind} road needs its own '
+                          '(e.g. road: {seed: 1001}), or every track would be the same road')
+    typed: dict[str, Any] = {}
+    for key, value in spec.items():
+        default = fields[key].default
+        what = f'{where} road {key}'
+        if isinstance(default, str):
+            if not isinstance(value, str):
+                raise ConfigError(f'{what} must be a string, got {value!r}')
+            typed[key] = value
+        elif isinstance(default, int):
+            typed[key] = _integer(value, what)
+        elif key in ('psd_exponent',):
+            typed[key] = _number(value, what, low=-np.inf)
+        else:
+            typed[key] = _number(value, what, low_open=key != 'psd_magnitude')
+    return RoadSpec(**typed)
+
+
 def load_session(path: str | Path) -> Session:
     """Read a session file.
+
+    Every value is checked here, before any node starts: numbers are finite and in range,
+    lanes wider than the vehicle, every random road has its seed, and a fixed-speed track
+    lasts longer than its warm-up.
 
     Parameters
     ----------
@@ -209,13 +264,17 @@ def load_session(path: str | Path) -> Session:
     Raises
     ------
     ConfigError
-        On unknown keys, missing trials or impossible combinations.
+        On unknown keys, missing trials, values of the wrong type or range, or impossible
+        combinations (each message names the trial and key).
     """
     p = Path(path)
     try:
         doc = yaml.safe_load(p.read_text())
     except FileNotFoundError:
         raise ConfigError(f'session file {p} does not exist; see params/experiments/') from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f'{p} is not a text (YAML) file ({err.reason}); a session file is '
+                          'YAML, see params/experiments/') from None
     except yaml.YAMLError as err:
         raise ConfigError(f'{p} is not valid YAML: {err}') from err
     if not isinstance(doc, dict):
@@ -224,43 +283,78 @@ def load_session(path: str | Path) -> Session:
     if unknown:
         raise ConfigError(f'{p}: unknown key(s) {", ".join(unknown)}; valid keys: '
                           f'{", ".join(_SESSION_KEYS)}')
-    road_defaults = dict(doc.get('road') or {})
-    warmup = float(doc.get('warmup_s', 10.0))
-    init_speed = float(doc.get('initial_speed_mps', 20.0))
+    road_defaults = doc.get('road') or {}
+    if not isinstance(road_defaults, dict):
+        raise ConfigError(f'{p}: road must be a mapping of road keys, got {road_defaults!r}')
+    warmup = _number(doc.get('warmup_s', 10.0), f'{p}: warmup_s')
+    init_speed = _number(doc.get('initial_speed_mps', 20.0), f'{p}: initial_speed_mps',
+                         low_open=True)
+    vehicle = _resolve(str(doc.get('vehicle', 'params/vehicle.yaml')), p.parent)
+    vehicle_width = _vehicle_width_m(vehicle)
+    trials_doc = doc.get('trials') or []
+    if not isinstance(trials_doc, list):
+        raise ConfigError(f'{p}: trials must be a list of trial mappings')
     trials = []
-    for i, t in enumerate(doc.get('trials') or []):
+    for i, t in enumerate(trials_doc):
+        where = f'{p}: trial {i}'
         if not isinstance(t, dict):
-            raise ConfigError(f'{p}: trial {i} must be a mapping')
+            raise ConfigError(f'{where} must be a mapping')
         bad = sorted(set(t) - set(_TRIAL_KEYS))
         if bad:
-            raise ConfigError(f'{p}: trial {i}: unknown key(s) {", ".join(bad)}; valid: '
+            raise ConfigError(f'{where}: unknown key(s) {", ".join(bad)}; valid: '
                               f'{", ".join(_TRIAL_KEYS)}')
         for key in ('speed_mps', 'width_m'):
             if key not in t:
-                raise ConfigError(f'{p}: trial {i} is missing {key}')
-        width = float(t['width_m'])
-        spec = {**road_defaults, 'width_m': width, **(t.get('road') or {})}
+                raise ConfigError(f'{where} is missing {key}')
+        speed = _number(t['speed_mps'], f'{where} speed_mps [m/s] (0: free speed)')
+        width = _number(t['width_m'], f'{where} width_m [m]', low_open=True)
+        if width <= vehicle_width:
+            raise ConfigError(f'{where} width_m {width:g} m is not wider than the vehicle '
+                              f'({vehicle_width:g} m, vehicle_width_m in {vehicle}): the '
+                              'buzzer would sound all the time; use a wider lane')
+        trial_road = t.get('road') or {}
+        if not isinstance(trial_road, dict):
+            raise ConfigError(f'{where} road must be a mapping, got {trial_road!r}')
+        spec = {**road_defaults, 'width_m': width, **trial_road}
         if spec.get('path'):
             spec['path'] = _resolve(str(spec['path']), p.parent)
-        try:
-            road = RoadSpec(**spec)
-        except TypeError as err:
-            raise ConfigError(f'{p}: trial {i} road: {err}; valid keys: '
-                              f'{", ".join(f.name for f in dataclasses.fields(RoadSpec))}') \
-                from err
-        trials.append(Trial(index=i, track=int(t.get('track', i + 1)),
-                            speed_mps=float(t['speed_mps']), width_m=width, road=road,
-                            warmup_s=float(t.get('warmup_s', warmup)),
-                            initial_speed_mps=float(t.get('initial_speed_mps', init_speed)),
-                            max_duration_s=float(t.get('max_duration_s', 0.0))))
+        road = _road_spec(spec, where)
+        trial_warmup = _number(t.get('warmup_s', warmup), f'{where} warmup_s')
+        trial = Trial(index=i, track=_integer(t.get('track', i + 1), f'{where} track'),
+                      speed_mps=speed, width_m=width, road=road, warmup_s=trial_warmup,
+                      initial_speed_mps=_number(t.get('initial_speed_mps', init_speed),
+                                                f'{where} initial_speed_mps',
+                                                low_open=True),
+                      max_duration_s=_number(t.get('max_duration_s', 0.0),
+                                             f'{where} max_duration_s'))
+        if road.kind in ('random', 'straight') and speed > 0.0 \
+                and trial.duration_s <= trial_warmup:
+            raise ConfigError(f'{where}: its {road.length_m:g} m road lasts '
+                              f'{trial.duration_s:.1f} s at {speed:g} m/s, not longer than its '
+                              f'{trial_warmup:g} s warm-up; lengthen road length_m beyond '
+                              f'{speed * trial_warmup:.0f} m')
+        trials.append(trial)
     return Session(
         name=str(doc.get('session', p.stem)), trials=tuple(trials),
         subject=str(doc.get('subject', '')), steering=str(doc.get('steering', 'virtual')),
         clock_mode=str(doc.get('clock_mode', 'accelerated')),
         driver=_resolve(str(doc.get('driver', 'params/drivers/typical.yaml')), p.parent),
-        vehicle=_resolve(str(doc.get('vehicle', 'params/vehicle.yaml')), p.parent),
+        vehicle=vehicle,
         speed_choice=_resolve(str(doc['speed_choice']), p.parent)
         if doc.get('speed_choice') else '',
-        description=str(doc.get('description', '')), rate_hz=float(doc.get('rate_hz', 500.0)),
-        state_rate_hz=float(doc.get('state_rate_hz', 100.0)),
+        description=str(doc.get('description', '')),
+        rate_hz=_number(doc.get('rate_hz', 500.0), f'{p}: rate_hz', low_open=True),
+        state_rate_hz=_number(doc.get('state_rate_hz', 100.0), f'{p}: state_rate_hz',
+                              low_open=True),
         source=str(p), can=can_section(doc.get('can'), source=str(p), base=p.parent))
+
+
+def _vehicle_width_m(vehicle_file: str) -> float:
+    """W_v of the session's vehicle file (the default vehicle's if the file does not say)."""
+    from driver_sim.core.vehicle_model import DEFAULT_VEHICLE
+    from driver_sim.io.params_file import params_for
+
+    if not Path(vehicle_file).is_file():
+        raise ConfigError(f'vehicle file {vehicle_file} does not exist; see params/vehicle.yaml')
+    width = params_for(vehicle_file, '/**').get('vehicle_width_m', DEFAULT_VEHICLE.vehicle_width_m)
+    return _number(width, f'{vehicle_file}: vehicle_width_m', low_open=True)

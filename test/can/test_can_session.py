@@ -25,7 +25,7 @@ def _session(tmp: Path, can: str, steering: str = 'human') -> Path:
         clock_mode: realtime
         driver: {REPO / 'params' / 'drivers' / 'typical.yaml'}
         vehicle: {REPO / 'params' / 'vehicle.yaml'}
-        trials: [{{track: 1, speed_mps: 20.0, width_m: 3.5}}]
+        trials: [{{track: 1, speed_mps: 20.0, width_m: 3.5, road: {{seed: 1}}}}]
         """) + can)
     return path
 

@@ -70,7 +70,7 @@ def test_free_speed_in_accelerated_time_needs_a_speed_choice(tmp_path: Path) -> 
     body = """\
         steering: virtual
         clock_mode: accelerated
-        trials: [{speed_mps: 0.0, width_m: 3.2, road: {kind: chapter2}}]
+        trials: [{speed_mps: 0.0, width_m: 3.2, road: {kind: chapter2, seed: 1}}]
         """
     with pytest.raises(ConfigError, match='need a virtual driver that chooses its speed; add '
                                           'speed_choice: params/drivers/speed_choice_table'):
@@ -86,7 +86,7 @@ def test_speed_choice_needs_a_virtual_driver(tmp_path: Path) -> None:
             steering: human
             clock_mode: realtime
             speed_choice: params/drivers/speed_choice_table_2_1.yaml
-            trials: [{speed_mps: 0.0, width_m: 3.2}]
+            trials: [{speed_mps: 0.0, width_m: 3.2, road: {seed: 1}}]
             """))
 
 
@@ -97,3 +97,38 @@ def test_unknown_trial_key_lists_the_valid_ones(tmp_path: Path) -> None:
             trials: [{speed_mps: 0.0, width_m: 3.2, max_time_s: 5.0}]
             clock_mode: realtime
             """))
+
+
+@pytest.mark.parametrize(('trial', 'message'), [
+    ("{speed_mps: fast, width_m: 3.5, road: {seed: 1}}", r"trial 0 speed_mps .* must be a "
+                                                         r"number, got 'fast'"),
+    ("{speed_mps: .nan, width_m: 3.5, road: {seed: 1}}", r'speed_mps .* finite number'),
+    ("{speed_mps: 20.0, width_m: -3.5, road: {seed: 1}}", r'width_m \[m\] must be a finite '
+                                                          r'number > 0'),
+    ("{speed_mps: 20.0, width_m: 1.8, road: {seed: 1}}", r'width_m 1.8 m is not wider than '
+                                                         r'the vehicle \(2 m, vehicle_width_m'),
+    ("{speed_mps: 20.0, width_m: 3.5, road: {seed: abc}}", r"road seed must be an integer, "
+                                                           r"got 'abc'"),
+    ("{speed_mps: 20.0, width_m: 3.5}", r'trial 0 road: no seed; every random road needs'),
+    ("{speed_mps: 20.0, width_m: 3.5, road: {seed: 1, length_m: 50.0}}",
+     r'50 m road lasts 2.5 s at 20 m/s, not longer than its 10 s warm-up; lengthen road '
+     r'length_m beyond 200 m'),
+    ("{speed_mps: 20.0, width_m: 3.5, road: {seed: 1, lenght_m: 50.0}}",
+     r'road: unknown key\(s\) lenght_m; valid keys: kind, seed, length_m'),
+])
+def test_bad_trial_values_are_named_before_anything_starts(tmp_path: Path, trial: str,
+                                                           message: str) -> None:
+    body = f"""\
+        steering: virtual
+        clock_mode: accelerated
+        trials: [{trial}]
+        """
+    with pytest.raises(ConfigError, match=message):
+        load_session(_write(tmp_path, body))
+
+
+def test_a_binary_session_file_is_named_not_a_unicode_traceback(tmp_path: Path) -> None:
+    p = tmp_path / 's.yaml'
+    p.write_bytes(bytes(range(256)))
+    with pytest.raises(ConfigError, match='is not a text'):
+        load_session(p)
