@@ -55,7 +55,11 @@ from driver_sim.can.periodic import PeriodicThread  # noqa: E402
 from driver_sim.can.protocol import CanProtocol, load_protocol  # noqa: E402
 from driver_sim.can.watchdog import RollingCounter  # noqa: E402
 from driver_sim.core.road_generators import straight_road  # noqa: E402
-from driver_sim.experiment.processes import executable, pick_domain_id  # noqa: E402
+from driver_sim.experiment.processes import (  # noqa: E402
+    executable,
+    pick_domain_id,
+    use_localhost_dds,
+)
 from driver_sim.nodes import convert  # noqa: E402
 from driver_sim.nodes.can_bridge_node import CanBridgeNode  # noqa: E402
 from driver_sim.nodes.common import LATCHED_QOS  # noqa: E402
@@ -198,7 +202,7 @@ def run(duration_s: float, warmup_s: float, domain_id: int) -> dict[str, object]
     tmp = Path(tempfile.mkdtemp(prefix='can_latency_'))
     os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',   # this process too
                       ROS_LOG_DIR=str(tmp / 'ros_log'))
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    env = dict(use_localhost_dds(dict(os.environ)), ROS_DOMAIN_ID=str(domain_id))
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
     log = (tmp / 'vehicle_dynamics.log').open('wb')
     vehicle = subprocess.Popen(

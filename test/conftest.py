@@ -4,8 +4,9 @@
 * One BLAS thread: the core and the fits work on small matrices, where a threaded BLAS
   only adds overhead, and on a loaded 2-core machine oversubscription makes a dense
   85-state DARE ten times slower (has an effect only before numpy is imported).
-* Nothing may leave this machine: localhost-only DDS discovery, a ROS_DOMAIN_ID of this
-  run (node tests pick their own per test), and ROS logs in a temporary directory.
+* Nothing may leave this machine: localhost-only DDS discovery with the RTPS ports bound to
+  127.0.0.1 (the runner's Fast DDS profile), a ROS_DOMAIN_ID of this run (node tests claim
+  their own per test), and ROS logs in a temporary directory.
 """
 
 from __future__ import annotations
@@ -17,5 +18,9 @@ import tempfile
 for _name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_name, '1')
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+# RTPS ports on 127.0.0.1 only, for the test's own participants and the nodes it starts
+os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', os.path.join(
+    os.path.dirname(__file__), os.pardir, 'driver_sim', 'experiment', 'dds',
+    'fastdds_localhost.xml'))
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
 os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='driver_sim_ros_log_'))

@@ -10,12 +10,29 @@ import subprocess
 import sys
 import sysconfig
 import time
+from collections.abc import MutableMapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from driver_sim.errors import DriverSimError
 
-__all__ = ['NodeCrashedError', 'NodeProcess', 'ProcessGroup', 'isolated_env', 'pick_domain_id']
+__all__ = ['DDS_PROFILE', 'NodeCrashedError', 'NodeProcess', 'ProcessGroup', 'isolated_env',
+           'pick_domain_id', 'use_localhost_dds']
+
+#: Fast DDS profile of every process of a run: RTPS ports bound to 127.0.0.1 only.
+DDS_PROFILE = Path(__file__).with_name('dds') / 'fastdds_localhost.xml'
+
+
+def use_localhost_dds(env: MutableMapping[str, str]) -> MutableMapping[str, str]:
+    """Make `env` localhost-only for DDS: LOCALHOST discovery and the loopback profile.
+
+    The discovery and user-data sockets of each participant are then bound to 127.0.0.1
+    instead of 0.0.0.0 (``dds/fastdds_localhost.xml``); a profile file the user set already
+    is kept. Returns `env`.
+    """
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(DDS_PROFILE))
+    return env
 
 
 class NodeCrashedError(DriverSimError, RuntimeError):
@@ -36,9 +53,8 @@ def pick_domain_id() -> int:
 
 def isolated_env(domain_id: int, log_dir: Path) -> dict[str, str]:
     """Environment for a node: its own domain, localhost-only discovery, private logs."""
-    env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED='1',
+    env = dict(use_localhost_dds(dict(os.environ)))
+    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED='1',
                DRIVER_SIM_PARENT_PID=str(os.getpid()))   # nodes exit if this process dies
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
     return env

@@ -9,6 +9,7 @@ and every process is stopped whatever happens.
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import threading
@@ -23,7 +24,7 @@ import yaml
 from driver_sim.errors import DriverSimError
 from driver_sim.experiment.can_session import can_node_parameters, can_processes
 from driver_sim.experiment.domains import check_domain_id, claim_domain
-from driver_sim.experiment.processes import ProcessGroup, isolated_env
+from driver_sim.experiment.processes import ProcessGroup, isolated_env, use_localhost_dds
 from driver_sim.experiment.session import Session, Trial
 from driver_sim.io.params_file import params_for
 
@@ -180,6 +181,7 @@ class ExperimentRunner:
         from driver_sim.experiment.runner_node import RunnerNode
 
         assert self.domain_id is not None
+        use_localhost_dds(os.environ)      # this process's participant too, before init
         self.run_dir.mkdir(parents=True, exist_ok=True)
         files = self._write_params()
         log_dir = self.run_dir / 'logs'
