@@ -241,7 +241,7 @@ def save_speed_choice_figures(curves: Sequence[Any], out_dir: Any) -> list[Any]:
     Parameters
     ----------
     curves : sequence of CurveObservation
-        From ``io.trial_curves``.
+        From ``analysis.trial_curves``.
     out_dir : str or Path
         Created if missing.
 

@@ -14,6 +14,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from driver_sim.analysis.trial_curves import trial_curves
 from driver_sim.cli.common import emit
 from driver_sim.core.speed_choice import (
     SPEED_MODELS,
@@ -23,7 +24,6 @@ from driver_sim.core.speed_choice import (
     risk_percentiles,
 )
 from driver_sim.errors import ConfigError, DriverSimWarning
-from driver_sim.io.trial_curves import trial_curves
 from driver_sim.offline.batch import expand_bags
 
 __all__ = ['add_arguments', 'run']

@@ -201,9 +201,9 @@ def run_job(job: FitJob) -> list[dict[str, Any]]:
     """Run one job in this process; returns its store rows (an error row on failure)."""
     for k, v in SINGLE_THREAD_ENV.items():
         os.environ.setdefault(k, v)
+    from driver_sim.analysis.trial_identification import identification_data_from_trial
     from driver_sim.identification import fit_delay_sweep, fit_driver_model
     from driver_sim.io.trial_data import load_trial
-    from driver_sim.io.trial_identification import identification_data_from_trial
 
     keys = job.keys()
     meta: dict[str, Any] = {}

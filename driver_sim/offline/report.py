@@ -136,9 +136,9 @@ def write_report(store_path: str | Path, out_dir: str | Path, *, max_time_histor
 
 def _time_histories(rows: list[dict[str, Any]], out: Path, limit: int) -> list[str]:
     from driver_sim import plotting
+    from driver_sim.analysis.trial_identification import identification_data_from_trial
     from driver_sim.identification import predict_steer
     from driver_sim.io.trial_data import load_trial
-    from driver_sim.io.trial_identification import identification_data_from_trial
 
     figs: list[str] = []
     seen: set[tuple[Any, ...]] = set()

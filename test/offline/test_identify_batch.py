@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from driver_sim.analysis.trial_identification import identification_data_from_trial
 from driver_sim.cli import main
 from driver_sim.core.closed_loop import simulate_closed_loop
 from driver_sim.core.conventions import rad
@@ -29,7 +30,6 @@ from driver_sim.io.bag import TOPIC_TYPES, BagWriter
 from driver_sim.io.results_store import ResultsStore
 from driver_sim.io.simulation_file import write_simulation_bag
 from driver_sim.io.trial_data import load_trial
-from driver_sim.io.trial_identification import identification_data_from_trial
 from driver_sim.offline.batch import FitJob, make_jobs, run_batch, run_job
 
 TRUTH = VirtualDriverParams(DriverParams('G_I', q_y=0.05, q_theta=5.0), loop_delay_s=0.2,
