@@ -199,7 +199,7 @@ def _by(curves: Sequence[Any], key: str) -> dict[float, list[Any]]:
 def _plot_speed(curves: Sequence[Any], model: str, x: str, ax: Any) -> Any:
     """mu(U_cc) against `x` ('radius_m' or 'width_m'), one series per value of the other,
     with `model`'s fit to each series where it has one."""
-    from driver_sim.core.speed_choice import SPEED_MODELS, fit_speed_model
+    from driver_sim.core.speed_models import SPEED_MODELS, fit_speed_model
 
     ax = _axes(ax)
     spec = SPEED_MODELS[model]       # too few curves for a fit: the points alone

@@ -120,7 +120,7 @@ def test_offline_free_speed_drive_round_trips_table_2_1(capsys, tmp_path):
     surface, Table 5.4 weights), the drive is bagged, and the chapter-2 analysis of the bag
     finds the surface again (r^2 > 0.99, coefficients within 30 %) and the T_LC of Table 2.8
     within 25 %; the bag is a free-speed trial (speed_mps 0) with its pedals."""
-    from driver_sim.core.speed_choice import TABLE_2_1
+    from driver_sim.core.speed_models import TABLE_2_1
     from driver_sim.io.trial_data import load_trial
 
     bag = tmp_path / 'ch2'

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from driver_sim.core.speed_choice import CurveObservation, curve_observations
+from driver_sim.core.speed_curves import CurveObservation, curve_observations
 from driver_sim.errors import BagFormatError
 from driver_sim.io.trial_data import TrialData, load_trial
 

@@ -3,7 +3,7 @@
 
 Each bag's constant-radius curves become one observation each (mean speed, lateral
 acceleration, lateral errors: section 2.2); the curves of all bags given are pooled and
-every model of ``core.speed_choice`` is fitted, per width or radius where the thesis does.
+every model of ``core.speed_models`` is fitted, per width or radius where the thesis does.
 """
 
 from __future__ import annotations
@@ -16,13 +16,9 @@ from typing import Any
 
 from driver_sim.analysis.trial_curves import trial_curves
 from driver_sim.cli.common import emit
-from driver_sim.core.speed_choice import (
-    SPEED_MODELS,
-    CurveObservation,
-    fit_speed_model,
-    prediction_errors,
-    risk_percentiles,
-)
+from driver_sim.core.path_error import prediction_errors, risk_percentiles
+from driver_sim.core.speed_curves import CurveObservation
+from driver_sim.core.speed_models import SPEED_MODELS, fit_speed_model
 from driver_sim.errors import ConfigError, DriverSimWarning
 from driver_sim.offline.batch import expand_bags
 

@@ -46,7 +46,7 @@ from driver_sim.core.longitudinal_model import STANDSTILL_SPEED_MPS
 from driver_sim.core.lqr_driver import DriverStep, LqrPreviewDriver, VirtualDriverParams
 from driver_sim.core.lqr_preview import DriverGains, driver_gains
 from driver_sim.core.road import Road
-from driver_sim.core.speed_choice import TABLE_2_1, surface_speed_mps
+from driver_sim.core.speed_models import TABLE_2_1, surface_speed_mps
 from driver_sim.core.stability import closed_loop_stability
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
 from driver_sim.errors import ConfigError, DriverSimWarning

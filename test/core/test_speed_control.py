@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from driver_sim.core import speed_choice as sc
 from driver_sim.core.driver_model import DriverParams
 from driver_sim.core.free_speed import simulate_free_speed
 from driver_sim.core.longitudinal_model import longitudinal_accel_mps2
@@ -23,6 +22,8 @@ from driver_sim.core.speed_control import (
     pedal_command,
     scheduled_weights,
 )
+from driver_sim.core.speed_curves import constant_radius_sections, curve_observations
+from driver_sim.core.speed_models import fit_speed_model, surface_speed_mps
 from driver_sim.core.stability import closed_loop_stability
 from driver_sim.core.vehicle_model import TABLE_A61_VEHICLE
 from driver_sim.errors import ConfigError, DriverSimWarning
@@ -57,10 +58,10 @@ def test_profile_brakes_before_a_curve_at_the_planned_deceleration() -> None:
     params = SpeedChoiceParams(decel_mps2=3.0)
     road = curve_180(66.0, 2.4, straight_in_m=600.0, straight_out_m=300.0)
     prof = SpeedProfile.for_road(road, params)
-    u_cc = float(sc.surface_speed_mps(66.0, 2.4))
-    straight = float(sc.surface_speed_mps(np.inf, 2.4))           # eq. 2.3 at C = 0
+    u_cc = float(surface_speed_mps(66.0, 2.4))
+    straight = float(surface_speed_mps(np.inf, 2.4))           # eq. 2.3 at C = 0
     assert_allclose(prof.allowed_mps[0], min(straight, params.max_speed_mps))
-    sec = sc.constant_radius_sections(road)[0]
+    sec = constant_radius_sections(road)[0]
     inside = (prof.s_m >= sec['s_start_m'] + 1) & (prof.s_m < sec['s_end_m'] - 1)
     assert_allclose(prof.target_mps[inside], u_cc, rtol=1e-9)
     # U^2 falls by at most 2 a ds per metre, and does so where the braking is needed
@@ -117,15 +118,15 @@ def test_free_speed_chapter_2_drive_chooses_the_table_2_1_speeds() -> None:
     params = SpeedChoiceParams(weight_schedule=TABLE_5_4_TYPICAL)
     res = simulate_free_speed(road, noisy, params, rng=np.random.default_rng(1))
     assert res.s_m[-1] > road.s_m[-1] - 60.0           # drove to the end
-    obs = sc.curve_observations(road, res.s_m, res.speed_mps, res.lateral_error_m,
+    obs = curve_observations(road, res.s_m, res.speed_mps, res.lateral_error_m,
                                 yaw_rate_radps=res.yaw_rate_radps)
     assert len(obs) == 25
     for o in obs:
-        want = min(float(sc.surface_speed_mps(o.radius_m, o.width_m)), params.max_speed_mps)
+        want = min(float(surface_speed_mps(o.radius_m, o.width_m)), params.max_speed_mps)
         assert o.mean_speed_mps == pytest.approx(want, abs=1.0), (o.radius_m, o.width_m)
         assert_allclose(o.lateral_accel_mps2, o.mean_speed_mps ** 2 / o.radius_m, rtol=0.1)
     assert np.max(np.abs(res.lateral_error_m)) < 1.5 + (road.width_m.max() - 2.0) / 2
-    assert sc.fit_speed_model(obs, 'surface')[0].r2 > 0.99
+    assert fit_speed_model(obs, 'surface')[0].r2 > 0.99
     assert np.all((res.throttle_ratio == 0.0) | (res.brake_ratio == 0.0))
     assert res.brake_ratio.max() > 0.0 and res.throttle_ratio.max() > 0.5
     assert set(np.unique(res.design_speed_mps)) <= set(np.arange(5.0, 61.0))

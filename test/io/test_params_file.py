@@ -73,8 +73,8 @@ def test_bad_file_layout(tmp_path):
 
 
 def test_shipped_speed_choice_is_table_2_1_with_the_table_5_4_schedule():
-    from driver_sim.core.speed_choice import TABLE_2_1
     from driver_sim.core.speed_control import TABLE_5_4_TYPICAL
+    from driver_sim.core.speed_models import TABLE_2_1
     from driver_sim.io.params_file import speed_choice_from_mapping
 
     raw = params_for(PARAMS / 'drivers' / 'speed_choice_table_2_1.yaml')['speed_choice']

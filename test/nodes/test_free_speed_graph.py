@@ -13,7 +13,7 @@ from ros_helpers import PARAMS, new_domain_id
 
 from driver_sim.cli import main
 from driver_sim.core.free_speed import simulate_free_speed
-from driver_sim.core.speed_choice import surface_speed_mps
+from driver_sim.core.speed_models import surface_speed_mps
 from driver_sim.experiment.runner import ExperimentRunner
 from driver_sim.experiment.session import load_session
 from driver_sim.io.params_file import (

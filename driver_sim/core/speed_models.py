@@ -1,12 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Speed-choice models fitted to curve data, Odhams (2006) sections 1.2 and 2.2-2.4.
+"""Speed-choice models fitted to curve data, Odhams (2006) sections 1.2 and 2.2-2.3.
 
-The chapter-2 analysis reduces each 180-degree curve to one observation (section 2.2): the
-mean speed ``mu(U_cc)`` and lateral acceleration ``Gamma_cc`` in its constant-radius part,
-with the curve's radius R and lane width W, and the lateral-error samples recorded there.
-The models of the literature are then fitted by linear least squares, each in the variable
-it is linear in (the thesis notes that this is 1/U^2 for eq. 2.4 and 1/U for eq. 1.10, not
-U, so r^2 is that of the regressed variable):
+The models of the literature are fitted to the curve observations (`core.speed_curves`) by
+linear least squares, each in the variable it is linear in (the thesis notes that this is
+1/U^2 for eq. 2.4 and 1/U for eq. 1.10, not U, so r^2 is that of the regressed variable):
 
 ============================  ==========================================  ============
 model                         equation                                    thesis table
@@ -22,11 +19,6 @@ model                         equation                                    thesis
 ``felipe_navin``              U = a1 + b1 ln R  (1.6), per width          --
 ============================  ==========================================  ============
 
-The path-error hypothesis of section 2.4.6 is `risk_percentiles` (eq. 2.7: the percentile
-of |lateral error| that equals the available tolerance (W - W_v)/2, per width),
-`fit_lateral_error_surface` (eq. 2.6) and `predict_speed_path_error` (eq. 2.8), compared
-with the surface model by `prediction_errors` (Table 2.10).
-
 Symbols: U speed [m/s], R radius [m], W lane width [m], W_v = 2 m vehicle width,
 Gamma lateral acceleration [m/s^2], dC_max curvature margin [1/m], T_LC time to lane
 crossing [s], k = 0.1 the relative radius error of eq. 1.12.
@@ -35,83 +27,33 @@ crossing [s], k = 0.1 the relative radius error of eq. 1.12.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
-from driver_sim.core.road import Road
+from driver_sim.core.speed_curves import VEHICLE_WIDTH_M, CurveObservation, curve_column
 from driver_sim.errors import ConfigError
 
 __all__ = [
-    'CurveObservation',
+    'LCT_RADIUS_ERROR',
     'SPEED_MODELS',
     'SpeedModelFit',
     'TABLE_2_1',
-    'constant_radius_sections',
-    'curve_observations',
-    'fit_lateral_error_surface',
     'fit_speed_model',
+    'least_squares',
     'lct_alpha_rad',
-    'predict_speed_path_error',
-    'prediction_errors',
-    'risk_percentiles',
     'surface_speed_mps',
 ]
 
 FloatArray = npt.NDArray[np.float64]
 
-#: Vehicle width W_v of the lane-departure test [m] (section 2.1.6).
-VEHICLE_WIDTH_M = 2.0
 #: Relative radius error k of Reymond's LCT model, eq. 1.12.
 LCT_RADIUS_ERROR = 0.1
 
 #: Table 2.1, the least-squares surface of eq. 2.3 for the thesis's subject, in SI:
 #: a4 = 3.23e1 m/s, b4 = -2.75e3 m^2/s, c4 = 8.45 1/s, d4 = 2.55e2 m/s (r^2 = 0.81).
 TABLE_2_1 = {'a4_mps': 32.3, 'b4_m2ps': -2750.0, 'c4_1ps': 8.45, 'd4_mps': 255.0}
-
-
-@dataclass(frozen=True, slots=True)
-class CurveObservation:
-    """One curve's constant-radius part as the chapter-2 analysis uses it.
-
-    Attributes
-    ----------
-    radius_m, width_m : float
-        R and W.
-    mean_speed_mps : float
-        mu(U_cc), the time-mean speed in the constant-radius part.
-    lateral_accel_mps2 : float
-        Gamma_cc, the modulus of the time-mean lateral acceleration there.
-    lateral_error_m : (n,) ndarray
-        The lateral-error samples there (signed, positive left).
-    s_start_m, s_end_m : float
-        Where the constant-radius part is on the road.
-    direction : int
-        +1 left-hand, -1 right-hand curve.
-    """
-
-    radius_m: float
-    width_m: float
-    mean_speed_mps: float
-    lateral_accel_mps2: float
-    lateral_error_m: FloatArray = field(repr=False)
-    s_start_m: float = 0.0
-    s_end_m: float = 0.0
-    direction: int = 1
-
-    def __post_init__(self) -> None:
-        for name in ('radius_m', 'width_m', 'mean_speed_mps'):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0.0):
-                raise ConfigError(f'CurveObservation {name} must be finite and > 0, got '
-                                  f'{v!r}; was the curve driven (speed > 0)?')
-
-    def lateral_error_percentile_m(self, percentile: float) -> float:
-        """The `percentile` [0, 100] of |lateral error| in this curve [m]."""
-        if self.lateral_error_m.size == 0:
-            return float('nan')
-        return float(np.percentile(np.abs(self.lateral_error_m), percentile))
 
 
 @dataclass(frozen=True, slots=True)
@@ -145,92 +87,6 @@ class SpeedModelFit:
     n_curves: int
     rms_speed_error_mps: float
 
-
-def constant_radius_sections(road: Road, *, min_length_m: float = 20.0,
-                             rtol: float = 1e-6) -> list[dict[str, float]]:
-    """The constant-radius parts of a road's curves (the 150-degree arcs of section 2.1.7).
-
-    Parameters
-    ----------
-    road : Road
-        Any road; runs of consecutive segments with the same non-zero curvature count.
-    min_length_m : float, optional
-        Shorter runs are ignored [m] (a transition's short arcs never qualify).
-    rtol : float, optional
-        Relative curvature tolerance within a run.
-
-    Returns
-    -------
-    list of dict
-        In road order: ``s_start_m``, ``s_end_m``, ``radius_m``, ``width_m``, ``direction``.
-    """
-    k = road.curvature_1pm
-    out: list[dict[str, float]] = []
-    i = 0
-    while i < k.size:
-        j = i
-        if k[i] != 0.0:
-            while j + 1 < k.size and abs(k[j + 1] - k[i]) <= rtol * abs(k[i]):
-                j += 1
-        s0, s1 = float(road.s_m[i]), float(road.s_m[j + 1])
-        if k[i] != 0.0 and s1 - s0 >= min_length_m:
-            out.append({'s_start_m': s0, 's_end_m': s1, 'radius_m': float(1.0 / abs(k[i])),
-                        'width_m': float(road.width_m[i]), 'direction': int(np.sign(k[i]))})
-        i = j + 1
-    return out
-
-
-def curve_observations(road: Road, s_m: npt.ArrayLike, speed_mps: npt.ArrayLike,
-                       lateral_error_m: npt.ArrayLike, *,
-                       yaw_rate_radps: npt.ArrayLike | None = None,
-                       min_samples: int = 10) -> list[CurveObservation]:
-    """Reduce a drive to one `CurveObservation` per constant-radius section (section 2.2).
-
-    Parameters
-    ----------
-    road : Road
-        The road driven.
-    s_m, speed_mps, lateral_error_m : (n,) array_like
-        Distance along the road of the perpendicular foot, U and lateral error, sampled
-        uniformly in time (so plain means are time means).
-    yaw_rate_radps : (n,) array_like, optional
-        omega; Gamma_cc is then |mean(U omega)| (what the vehicle did; the mean before the
-        modulus, so steering noise does not rectify into it), otherwise mean U^2 / R.
-    min_samples : int, optional
-        Sections driven with fewer samples (not reached) are left out.
-
-    Returns
-    -------
-    list of CurveObservation
-        In road order.
-
-    Raises
-    ------
-    ConfigError
-        If the arrays differ in length.
-    """
-    s = np.asarray(s_m, dtype=float)
-    u = np.asarray(speed_mps, dtype=float)
-    e = np.asarray(lateral_error_m, dtype=float)
-    r = None if yaw_rate_radps is None else np.asarray(yaw_rate_radps, dtype=float)
-    if not (s.shape == u.shape == e.shape and (r is None or r.shape == s.shape)):
-        raise ConfigError(f's_m, speed_mps, lateral_error_m (and yaw_rate_radps) must have '
-                          f'one shape, got {s.shape}, {u.shape}, {e.shape}')
-    out = []
-    for sec in constant_radius_sections(road):
-        sel = (s >= sec['s_start_m']) & (s < sec['s_end_m'])
-        if int(sel.sum()) < min_samples:
-            continue
-        gamma = (abs(np.mean(u[sel] * r[sel])) if r is not None
-                 else np.mean(u[sel] ** 2) / sec['radius_m'])
-        out.append(CurveObservation(
-            radius_m=sec['radius_m'], width_m=sec['width_m'],
-            mean_speed_mps=float(np.mean(u[sel])), lateral_accel_mps2=float(gamma),
-            lateral_error_m=e[sel].copy(), s_start_m=sec['s_start_m'],
-            s_end_m=sec['s_end_m'], direction=int(sec['direction'])))
-    return out
-
-
 def surface_speed_mps(radius_m: npt.ArrayLike, width_m: npt.ArrayLike,
                       coefficients: dict[str, float] = TABLE_2_1) -> FloatArray:
     """Eq. 2.3: ``U_cc = a4 + b4 / R + c4 W + d4 W / R``.
@@ -253,7 +109,6 @@ def surface_speed_mps(radius_m: npt.ArrayLike, width_m: npt.ArrayLike,
     w = np.asarray(width_m, dtype=float)
     k = coefficients
     return np.asarray(k['a4_mps'] + k['b4_m2ps'] * c + k['c4_1ps'] * w + k['d4_mps'] * w * c)
-
 
 def lct_alpha_rad(radius_m: npt.ArrayLike, available_width_m: npt.ArrayLike, *,
                   radius_error: float = LCT_RADIUS_ERROR) -> FloatArray:
@@ -286,9 +141,24 @@ def lct_alpha_rad(radius_m: npt.ArrayLike, available_width_m: npt.ArrayLike, *,
     cos_a = 1.0 - wa * (4.0 * R - wa) / (8.0 * dR * (R - dR))
     return np.asarray(np.arccos(np.clip(cos_a, -1.0, 1.0)))
 
+def least_squares(X: FloatArray, y: FloatArray) -> tuple[FloatArray, float | None]:
+    """Linear least squares ``y ~ X b``, with r^2 when the first column of X is ones.
 
-def _lstsq(X: FloatArray, y: FloatArray) -> tuple[FloatArray, float | None]:
-    """Least squares y ~ X b; r^2 when X has a column of ones (the first)."""
+    Parameters
+    ----------
+    X : (n, m) ndarray
+        Regressors; a first column of ones is the offset term.
+    y : (n,) ndarray
+        The regressed variable.
+
+    Returns
+    -------
+    b : (m,) ndarray
+        The coefficients.
+    r2 : float or None
+        Coefficient of determination of `y`; None without an offset term, or when `y`
+        does not vary (r^2 is undefined then, section 2.2.3.2).
+    """
     b = np.asarray(np.linalg.lstsq(X, y, rcond=None)[0], dtype=np.float64)
     if not np.allclose(X[:, 0], 1.0):
         return b, None
@@ -395,7 +265,7 @@ SPEED_MODELS: dict[str, _Model] = {
 
 
 def _arrays(curves: Sequence[CurveObservation]) -> tuple[FloatArray, ...]:
-    return tuple(np.array([getattr(c, name) for c in curves], dtype=float)
+    return tuple(curve_column(curves, name)
                  for name in ('radius_m', 'width_m', 'mean_speed_mps', 'lateral_accel_mps2'))
 
 
@@ -444,7 +314,7 @@ def fit_speed_model(curves: Sequence[CurveObservation], model: str, *,
         if int(sel.sum()) < spec.min_curves:
             continue
         X, y = spec.regress(R[sel], W[sel], U[sel], G[sel])
-        b, r2 = _lstsq(X, y)
+        b, r2 = least_squares(X, y)
         coef = dict(zip(spec.names, (float(v) for v in b)))
         coef.update(spec.derived(coef))
         pred = spec.to_speed(b, R[sel], W[sel], G[sel])
@@ -454,132 +324,3 @@ def fit_speed_model(curves: Sequence[CurveObservation], model: str, *,
         raise ConfigError(f'{model} needs at least {spec.min_curves} curves per '
                           f'{spec.group_by or "fit"}, got {len(curves)} curves in all')
     return fits
-
-
-def risk_percentiles(curves: Sequence[CurveObservation], *,
-                     vehicle_width_m: float = VEHICLE_WIDTH_M) -> dict[float, float]:
-    """Eq. 2.7: per width, the percentile of |lateral error| equal to (W - W_v)/2.
-
-    The lateral-error samples of all curves of one width are pooled (Figure 2.23), and
-    lambda_W is the fraction of them inside ``(W - W_v)/2``: the percentile at which
-    ``rho_lambda(y_p0(W)) = (W - W_v)/2`` exactly (what the thesis's optimisation solves).
-
-    Parameters
-    ----------
-    curves : sequence of CurveObservation
-        With lateral-error samples.
-    vehicle_width_m : float, optional
-        W_v (2 m).
-
-    Returns
-    -------
-    dict
-        width [m] -> lambda_W in [0, 100] (Figure 2.27: 55 on 2.4 m, 96 on 4.2 m).
-    """
-    out = {}
-    for w in np.unique(np.round([c.width_m for c in curves], 6)):
-        err = np.concatenate([np.abs(c.lateral_error_m) for c in curves
-                              if np.isclose(c.width_m, w)])
-        if err.size:
-            out[float(w)] = float(100.0 * np.mean(err <= 0.5 * (w - vehicle_width_m)))
-    return out
-
-
-def fit_lateral_error_surface(curves: Sequence[CurveObservation],
-                              percentile: float) -> dict[str, float]:
-    """Eq. 2.6: ``rho_lambda(y_p0) = a5 + b5 / R + c5 mu(U_cc) + d5 mu(U_cc) / R``.
-
-    Parameters
-    ----------
-    curves : sequence of CurveObservation
-        At least 4, with lateral-error samples; rho_lambda is taken per curve.
-    percentile : float
-        lambda in [0, 100].
-
-    Returns
-    -------
-    dict
-        ``a5_m``, ``b5_m2``, ``c5_s``, ``d5_m_s`` and ``r2`` (0.44 for lambda = 95 in
-        section 2.4.2).
-
-    Raises
-    ------
-    ConfigError
-        With fewer than 4 curves or lambda outside [0, 100].
-    """
-    if not 0.0 <= percentile <= 100.0:
-        raise ConfigError(f'percentile must be in [0, 100], got {percentile!r}')
-    if len(curves) < 4:
-        raise ConfigError(f'eq. 2.6 has 4 coefficients; give at least 4 curves, got '
-                          f'{len(curves)}')
-    R, _, U, _ = _arrays(curves)
-    rho = np.array([c.lateral_error_percentile_m(percentile) for c in curves])
-    X = np.column_stack([_ones(R.size), 1 / R, U, U / R])
-    b, r2 = _lstsq(X, rho)
-    return {'a5_m': float(b[0]), 'b5_m2': float(b[1]), 'c5_s': float(b[2]),
-            'd5_m_s': float(b[3]), 'r2': float('nan') if r2 is None else r2}
-
-
-def predict_speed_path_error(radius_m: npt.ArrayLike, width_m: npt.ArrayLike,
-                             surface: dict[str, float], *,
-                             vehicle_width_m: float = VEHICLE_WIDTH_M) -> FloatArray:
-    """Eq. 2.8: the speed at which the eq.-2.6 surface reaches the tolerance (W - W_v)/2.
-
-    ``U' = ((W - W_v)/2 - a5 - b5 / R) / (c5 + d5 / R)``
-
-    Parameters
-    ----------
-    radius_m, width_m : array_like
-        R and W of the curves [m].
-    surface : dict
-        Output of `fit_lateral_error_surface` for the width's percentile lambda_W.
-    vehicle_width_m : float, optional
-        W_v.
-
-    Returns
-    -------
-    ndarray
-        U'_cc [m/s] (non-finite where the surface does not grow with speed).
-    """
-    R = np.asarray(radius_m, dtype=float)
-    tol = 0.5 * (np.asarray(width_m, dtype=float) - vehicle_width_m)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        return np.asarray((tol - surface['a5_m'] - surface['b5_m2'] / R)
-                          / (surface['c5_s'] + surface['d5_m_s'] / R))
-
-
-def prediction_errors(curves: Sequence[CurveObservation]) -> dict[str, dict[str, float]]:
-    """Table 2.10: mean and standard deviation of U'_cc - mu(U_cc) for both predictions.
-
-    The surface model (eq. 2.3) is fitted to all curves; the 'variable risk' path-error
-    model finds lambda_W per width (eq. 2.7), fits eq. 2.6 at each lambda_W to all curves
-    and predicts each curve's speed from its width's surface (eq. 2.8).
-
-    Parameters
-    ----------
-    curves : sequence of CurveObservation
-        At least 5, with lateral-error samples.
-
-    Returns
-    -------
-    dict
-        ``{'surface': {'mean_mps', 'std_mps'}, 'path_error': {...}}``; the thesis's subject
-        gave 0.00 / 4.31 and -1.14 / 6.10 m/s.
-    """
-    R, W, U, _ = _arrays(curves)
-    surf = fit_speed_model(curves, 'surface')[0].coefficients
-    pred_surface = surface_speed_mps(R, W, surf)
-    pred_path = np.full(R.size, np.nan)
-    for w, lam in risk_percentiles(curves).items():
-        sel = np.isclose(W, w)
-        coef = fit_lateral_error_surface(curves, lam)
-        pred_path[sel] = predict_speed_path_error(R[sel], W[sel], coef)
-    out = {}
-    for name, pred in (('surface', pred_surface), ('path_error', pred_path)):
-        err = pred - U
-        ok = np.isfinite(err)
-        out[name] = {'mean_mps': float(np.mean(err[ok])) if ok.any() else float('nan'),
-                     'std_mps': float(np.std(err[ok], ddof=1)) if ok.sum() > 1
-                     else float('nan'),
-                     'n_curves': int(ok.sum())}
-    return out
