@@ -9,14 +9,9 @@ import sys
 from driver_sim.cli.common import emit
 from driver_sim.core.driver_model import DRIVER_MODELS, get_driver_model
 from driver_sim.errors import ConfigError
+from driver_sim.io.bag_paths import expand_bags
 from driver_sim.io.results_store import ResultsStore
-from driver_sim.offline.batch import (
-    expand_bags,
-    make_jobs,
-    parse_delays,
-    run_batch,
-    split_free_speed,
-)
+from driver_sim.offline.batch import make_jobs, parse_delays, run_batch, split_free_speed
 
 __all__ = ['add_arguments', 'run']
 

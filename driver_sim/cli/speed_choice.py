@@ -1,26 +1,22 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Fit the chapter-2 speed-choice models to free-speed trials (Odhams 2006, Tables 2.1-2.10).
+"""``driver-sim speed-choice``: print, tabulate and plot the chapter-2 speed-choice analysis.
 
-Each bag's constant-radius curves become one observation each (mean speed, lateral
-acceleration, lateral errors: section 2.2); the curves of all bags given are pooled and
-every model of ``core.speed_models`` is fitted, per width or radius where the thesis does.
+The analysis itself (bags -> curves -> fits of every model) is
+``analysis.speed_choice.analyse_speed_choice``; this command formats its result (text or
+JSON), writes the curves as CSV and draws the figures.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import warnings
 from pathlib import Path
 from typing import Any
 
-from driver_sim.analysis.trial_curves import trial_curves
+from driver_sim.analysis.speed_choice import SpeedChoiceAnalysis, analyse_speed_choice
 from driver_sim.cli.common import emit
-from driver_sim.core.path_error import prediction_errors, risk_percentiles
 from driver_sim.core.speed_curves import CurveObservation
-from driver_sim.core.speed_models import SPEED_MODELS, fit_speed_model
-from driver_sim.errors import ConfigError, DriverSimWarning
-from driver_sim.offline.batch import expand_bags
+from driver_sim.core.speed_models import SPEED_MODELS
 
 __all__ = ['add_arguments', 'run']
 
@@ -38,13 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--json', action='store_true', help='one JSON object')
 
 
-def _models(text: str) -> list[str]:
-    names = list(SPEED_MODELS) if text == 'all' else [m.strip() for m in text.split(',')]
-    bad = [m for m in names if m not in SPEED_MODELS]
-    if bad:
-        raise ConfigError(f'unknown speed-choice model(s) {", ".join(bad)}; valid: '
-                          f'{", ".join(SPEED_MODELS)} or all')
-    return names
+def _models(text: str) -> list[str] | None:
+    """The --models value as names; None for all."""
+    return None if text == 'all' else [m.strip() for m in text.split(',')]
 
 
 def _curve_row(bag: Path, c: CurveObservation) -> dict[str, Any]:
@@ -56,28 +48,10 @@ def _curve_row(bag: Path, c: CurveObservation) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Reduce the bags, fit the models, print the tables."""
-    models = _models(args.models)
-    curves: list[CurveObservation] = []
-    rows: list[dict[str, Any]] = []
-    for bag in expand_bags(args.bags):
-        for c in trial_curves(bag):
-            curves.append(c)
-            rows.append(_curve_row(bag, c))
-    if not curves:
-        raise ConfigError('no constant-radius curves in the bags given; speed choice is '
-                          'analysed on curve roads (kind: chapter2 or curve_180)')
-    speeds = [c.mean_speed_mps for c in curves]
-    if len(curves) > 1 and max(speeds) - min(speeds) < 0.1:
-        warnings.warn(f'every curve was driven at {speeds[0]:.1f} m/s: these look like '
-                      'fixed-speed trials, and speed-choice models need the speed the driver '
-                      'chose (speed_mps: 0)', DriverSimWarning, stacklevel=1)
-    fits = {m: [_fit_dict(f) for f in fit_speed_model(curves, m, allow_empty=True)]
-            for m in models}
-    out: dict[str, Any] = {'curves': rows, 'fits': fits}
-    if len(curves) >= 5 and all(c.lateral_error_m.size for c in curves):
-        out['risk_percentiles'] = {str(w): v for w, v in risk_percentiles(curves).items()}
-        out['prediction_errors'] = prediction_errors(curves)
+    """Analyse the bags, print the tables, write the CSV and figures asked for."""
+    result = analyse_speed_choice(args.bags, models=_models(args.models))
+    out = _output(result)
+    rows = out['curves']
     if args.csv:
         with open(args.csv, 'w', newline='') as fh:
             writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
@@ -86,9 +60,20 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         from driver_sim.plotting import save_speed_choice_figures
 
-        out['figures'] = [str(p) for p in save_speed_choice_figures(curves, args.plot)]
+        out['figures'] = [str(p) for p in save_speed_choice_figures(result.curves, args.plot)]
     emit(out, as_json=args.json, text=_text(out))
     return 0
+
+
+def _output(result: SpeedChoiceAnalysis) -> dict[str, Any]:
+    """The result as the command's JSON object (curves as rows, fits as dicts)."""
+    out: dict[str, Any] = {
+        'curves': [_curve_row(b, c) for b, c in zip(result.curve_bags, result.curves)],
+        'fits': {m: [_fit_dict(f) for f in fits] for m, fits in result.fits.items()}}
+    if result.risk_percentiles is not None:
+        out['risk_percentiles'] = {str(w): v for w, v in result.risk_percentiles.items()}
+        out['prediction_errors'] = result.prediction_errors
+    return out
 
 
 def _fit_dict(f: Any) -> dict[str, Any]:

@@ -26,8 +26,7 @@ from typing import Any
 from driver_sim.errors import ConfigError, DriverSimError
 from driver_sim.io.results_store import ResultsStore, fit_row
 
-__all__ = ['BatchSummary', 'FitJob', 'expand_bags', 'make_jobs', 'run_batch', 'run_job',
-           'split_free_speed']
+__all__ = ['BatchSummary', 'FitJob', 'make_jobs', 'run_batch', 'run_job', 'split_free_speed']
 
 #: Environment for worker processes: one BLAS thread each (the fits are small products).
 SINGLE_THREAD_ENV = {'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1',
@@ -95,23 +94,6 @@ def bag_fingerprint(bag: Path) -> str:
                 fh.seek(max(size - (1 << 20), 0))
                 h.update(fh.read(1 << 20))
     return h.hexdigest()[:32]
-
-
-def expand_bags(paths: Iterable[str | Path]) -> list[Path]:
-    """Bag directories named, or found below the directories named."""
-    out: list[Path] = []
-    for p in map(Path, paths):
-        if not p.exists():
-            raise ConfigError(f'{p} does not exist')
-        if any(p.glob('*.mcap')) or any(p.glob('*.db3')) or (p / 'metadata.yaml').exists():
-            out.append(p)
-            continue
-        found = sorted({f.parent for pat in ('*.mcap', '*.db3', 'metadata.yaml')
-                        for f in p.rglob(pat)})
-        if not found:
-            raise ConfigError(f'{p} holds no bags (no .mcap, .db3 or metadata.yaml below it)')
-        out.extend(found)
-    return list(dict.fromkeys(out))
 
 
 def split_free_speed(bags: Iterable[Path]) -> tuple[list[Path], list[Path]]:
