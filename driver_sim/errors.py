@@ -9,7 +9,9 @@ The tree::
     ├── RoadError(DriverSimError, ValueError)            a road is malformed or too short
     ├── BagFormatError(DriverSimError, ValueError)       a bag is corrupt or lacks a topic
     ├── IdentificationError(DriverSimError, RuntimeError)  an identification produced no result
-    └── HardwareError(DriverSimError, RuntimeError)      a device or bus failed
+    ├── HardwareError(DriverSimError, RuntimeError)      a device or bus failed
+    ├── ExperimentError(DriverSimError, RuntimeError)    a session could not be completed
+    └── NodeCrashedError(DriverSimError, RuntimeError)   a node process exited while needed
 
     DriverSimWarning(UserWarning)                        a result exists but is doubtful
 
@@ -23,9 +25,11 @@ __all__ = [
     'ConfigError',
     'DriverSimError',
     'DriverSimWarning',
+    'ExperimentError',
     'HardwareError',
     'IdentificationError',
     'ModelError',
+    'NodeCrashedError',
     'RoadError',
 ]
 
@@ -56,6 +60,14 @@ class IdentificationError(DriverSimError, RuntimeError):
 
 class HardwareError(DriverSimError, RuntimeError):
     """A CAN bus or device failed in a way the caller must handle."""
+
+
+class ExperimentError(DriverSimError, RuntimeError):
+    """A session could not be completed (the runner wraps the error that stopped it)."""
+
+
+class NodeCrashedError(DriverSimError, RuntimeError):
+    """A node process exited while it was needed."""
 
 
 class DriverSimWarning(UserWarning):

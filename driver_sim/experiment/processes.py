@@ -13,13 +13,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from driver_sim.errors import DriverSimError
+from driver_sim.errors import DriverSimError, NodeCrashedError
 
-__all__ = ['NodeCrashedError', 'NodeProcess', 'ProcessGroup', 'isolated_env', 'pick_domain_id']
-
-
-class NodeCrashedError(DriverSimError, RuntimeError):
-    """A node process exited while it was needed."""
+__all__ = ['NodeProcess', 'ProcessGroup', 'isolated_env', 'pick_domain_id']
 
 
 def pick_domain_id() -> int:

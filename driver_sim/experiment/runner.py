@@ -20,20 +20,16 @@ from typing import Any
 
 import yaml
 
-from driver_sim.errors import DriverSimError
+from driver_sim.errors import DriverSimError, ExperimentError
 from driver_sim.experiment.can_session import can_node_parameters, can_processes
 from driver_sim.experiment.domains import check_domain_id, claim_domain
 from driver_sim.experiment.processes import ProcessGroup, isolated_env
 from driver_sim.experiment.session import Session, Trial
 from driver_sim.io.params_file import params_for
 
-__all__ = ['ExperimentError', 'ExperimentRunner', 'TrialOutcome', 'git_revision']
+__all__ = ['ExperimentRunner', 'TrialOutcome', 'git_revision']
 
 _SESSION_GAP_S = 1.0
-
-
-class ExperimentError(DriverSimError, RuntimeError):
-    """A session could not be completed."""
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 
+from driver_sim.errors import ExperimentError
 from driver_sim.experiment.processes import ProcessGroup
 from driver_sim.experiment.session import Trial
 from driver_sim.nodes import convert
@@ -87,8 +88,6 @@ class RunnerNode(Node):
     def wait_for(self, condition: Callable[[], bool], group: ProcessGroup, timeout_s: float,
                  what: str) -> None:
         """Spin until `condition`, checking the nodes are alive."""
-        from driver_sim.experiment.runner import ExperimentError
-
         end = time.monotonic() + timeout_s
         while not condition():
             group.check()
