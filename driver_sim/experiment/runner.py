@@ -10,7 +10,6 @@ and every process is stopped whatever happens.
 from __future__ import annotations
 
 import signal
-import subprocess
 import threading
 import time
 from collections.abc import Callable
@@ -26,8 +25,9 @@ from driver_sim.experiment.domains import check_domain_id, claim_domain
 from driver_sim.experiment.processes import ProcessGroup, isolated_env
 from driver_sim.experiment.session import Session, Trial
 from driver_sim.io.params_file import params_for
+from driver_sim.provenance import git_revision
 
-__all__ = ['ExperimentRunner', 'TrialOutcome', 'git_revision']
+__all__ = ['ExperimentRunner', 'TrialOutcome']
 
 _SESSION_GAP_S = 1.0
 
@@ -39,20 +39,6 @@ class TrialOutcome:
     trial: Trial
     bag_path: Path
     wall_time_s: float
-
-
-def git_revision(repo: Path | None = None) -> str:
-    """``git rev-parse HEAD`` of the source tree, with ``-dirty`` if modified."""
-    root = repo or Path(__file__).resolve().parents[2]
-    try:
-        rev = subprocess.run(['git', '-C', str(root), 'rev-parse', 'HEAD'], check=True,
-                             capture_output=True, text=True, timeout=5).stdout.strip()
-        dirty = subprocess.run(['git', '-C', str(root), 'status', '--porcelain'], check=True,
-                               capture_output=True, text=True, timeout=5).stdout.strip()
-        return rev + ('-dirty' if dirty else '')
-    except (OSError, subprocess.SubprocessError):
-        from importlib.metadata import version
-        return f'driver_sim-{version("driver_sim")}'
 
 
 class ExperimentRunner:

@@ -149,7 +149,7 @@ def make_jobs(bags: Sequence[Path], models: Sequence[str], delays_s: Sequence[fl
 def _software() -> str:
     from importlib.metadata import PackageNotFoundError, version
 
-    from driver_sim.experiment.runner import git_revision
+    from driver_sim.provenance import git_revision
     try:
         v = version('driver_sim')
     except PackageNotFoundError:
