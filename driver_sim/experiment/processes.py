@@ -14,10 +14,10 @@ from collections.abc import MutableMapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from driver_sim.errors import DriverSimError
+from driver_sim.errors import DriverSimError, NodeCrashedError
 
-__all__ = ['DDS_PROFILE', 'NodeCrashedError', 'NodeProcess', 'ProcessGroup', 'isolated_env',
-           'pick_domain_id', 'use_localhost_dds']
+__all__ = ['DDS_PROFILE', 'NodeProcess', 'ProcessGroup', 'isolated_env', 'pick_domain_id',
+           'use_localhost_dds']
 
 #: Fast DDS profile of every process of a run: RTPS ports bound to 127.0.0.1 only.
 DDS_PROFILE = Path(__file__).with_name('dds') / 'fastdds_localhost.xml'
@@ -34,9 +34,6 @@ def use_localhost_dds(env: MutableMapping[str, str]) -> MutableMapping[str, str]
     env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(DDS_PROFILE))
     return env
 
-
-class NodeCrashedError(DriverSimError, RuntimeError):
-    """A node process exited while it was needed."""
 
 
 def pick_domain_id() -> int:

@@ -24,10 +24,11 @@ from pathlib import Path
 from typing import Any
 
 from driver_sim.errors import ConfigError, DriverSimError
+from driver_sim.io.bag_paths import storage_files
 from driver_sim.io.results_store import ResultsStore, fit_row
 
-__all__ = ['BagSearch', 'BatchSummary', 'FitJob', 'bag_fingerprint', 'expand_bags', 'find_bags',
-           'make_jobs', 'run_batch', 'run_job', 'split_free_speed']
+__all__ = ['BatchSummary', 'FitJob', 'bag_fingerprint', 'make_jobs', 'run_batch', 'run_job',
+           'split_free_speed']
 
 #: Environment for worker processes: one BLAS thread each (the fits are small products).
 SINGLE_THREAD_ENV = {'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1',
@@ -89,12 +90,6 @@ def _key(*parts: str) -> str:
     return hashlib.sha256('|'.join(parts).encode()).hexdigest()[:32]
 
 
-def _storage_files(d: Path) -> list[Path]:
-    """The rosbag2 storage files directly in `d` (files only: a directory may be called
-    ``x.mcap``, as ``driver-sim simulate --out x.mcap`` makes)."""
-    return sorted(f for pat in ('*.mcap', '*.db3') for f in d.glob(pat) if f.is_file())
-
-
 def bag_fingerprint(bag: Path) -> str:
     """Content hash of a bag: sha256 over each storage file's name and every byte.
 
@@ -103,73 +98,11 @@ def bag_fingerprint(bag: Path) -> str:
     measures the cost: hashing runs at disk/memory speed, ~1 ms per MB here).
     """
     h = hashlib.sha256()
-    for f in _storage_files(bag):
+    for f in storage_files(bag):
         h.update(f'{f.name}:{f.stat().st_size}'.encode())
         with f.open('rb') as fh:
             h.update(hashlib.file_digest(fh, 'sha256').digest())
     return h.hexdigest()[:32]
-
-
-@dataclass(frozen=True)
-class BagSearch:
-    """What `find_bags` found.
-
-    Attributes
-    ----------
-    bags : list of Path
-        Bag directories, each once, in order.
-    ignored : list of (Path, str)
-        Storage files that are not inside a bag directory, with the reason.
-    """
-
-    bags: list[Path]
-    ignored: list[tuple[Path, str]]
-
-
-def find_bags(paths: Iterable[str | Path]) -> BagSearch:
-    """Bag directories named, or found below the directories named.
-
-    A directory is a bag if it holds ``metadata.yaml``, or if it holds storage files
-    (``*.mcap``, ``*.db3``; e.g. a recording killed before it wrote its metadata) and no
-    bag lies below it. Storage files beside bag directories are reported as ignored, never
-    taken to make their whole directory one bag.
-
-    Raises
-    ------
-    ConfigError
-        If a path does not exist, is a file, or holds no bag.
-    """
-    bags: list[Path] = []
-    ignored: list[tuple[Path, str]] = []
-
-    def walk(d: Path) -> bool:
-        if (d / 'metadata.yaml').is_file():
-            bags.append(d)
-            return True
-        found = False
-        for sub in sorted(x for x in d.iterdir() if x.is_dir()):
-            found = walk(sub) or found
-        files = _storage_files(d)
-        if files and not found:
-            bags.append(d)
-            return True
-        ignored.extend((f, 'not inside a bag directory (it has bags below it)') for f in files)
-        return found
-
-    for p in map(Path, paths):
-        if not p.exists():
-            raise ConfigError(f'{p} does not exist')
-        if not p.is_dir():
-            raise ConfigError(f'{p} is a file; a rosbag2 bag is a directory: name the '
-                              'directory that holds it (with its metadata.yaml)')
-        if not walk(p):
-            raise ConfigError(f'{p} holds no bags (no .mcap, .db3 or metadata.yaml below it)')
-    return BagSearch(list(dict.fromkeys(bags)), ignored)
-
-
-def expand_bags(paths: Iterable[str | Path]) -> list[Path]:
-    """The bag directories of `find_bags` (ignored stray files dropped)."""
-    return find_bags(paths).bags
 
 
 def split_free_speed(bags: Iterable[Path]) -> tuple[list[Path], list[Path]]:
@@ -222,7 +155,7 @@ def make_jobs(bags: Sequence[Path], models: Sequence[str], delays_s: Sequence[fl
 def _software() -> str:
     from importlib.metadata import PackageNotFoundError, version
 
-    from driver_sim.experiment.runner import git_revision
+    from driver_sim.provenance import git_revision
     try:
         v = version('driver_sim')
     except PackageNotFoundError:
@@ -256,9 +189,9 @@ def run_job(job: FitJob) -> list[dict[str, Any]]:
     """Run one job in this process; returns its store rows (an error row on failure)."""
     for k, v in SINGLE_THREAD_ENV.items():
         os.environ.setdefault(k, v)
+    from driver_sim.analysis.trial_identification import identification_data_from_trial
     from driver_sim.identification import fit_delay_sweep, fit_driver_model
     from driver_sim.io.trial_data import load_trial
-    from driver_sim.io.trial_identification import identification_data_from_trial
 
     keys = job.keys()
     meta: dict[str, Any] = {}

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader
 
+from driver_sim.analysis.trial_identification import identification_data_from_trial
 from driver_sim.cli import main
 from driver_sim.cli.identify import EXIT_ALL_FAILED, EXIT_SOME_FAILED
 from driver_sim.core.closed_loop import simulate_closed_loop
@@ -28,11 +29,11 @@ from driver_sim.core.noise import NoiseParams
 from driver_sim.core.road_generators import RandomRoadParams, random_road
 from driver_sim.errors import BagFormatError, ConfigError
 from driver_sim.io.bag import BagWriter, read_bag_metadata
+from driver_sim.io.bag_paths import find_bags
 from driver_sim.io.results_store import ResultsStore
 from driver_sim.io.simulation_file import write_simulation_bag
 from driver_sim.io.trial_data import load_trial
-from driver_sim.io.trial_identification import identification_data_from_trial
-from driver_sim.offline.batch import bag_fingerprint, find_bags, make_jobs
+from driver_sim.offline.batch import bag_fingerprint, make_jobs
 
 TRUTH = VirtualDriverParams(DriverParams('G_I', q_y=0.05, q_theta=5.0), loop_delay_s=0.2,
                             noise=NoiseParams(rms_rad=rad(2.0), colour='M'))
