@@ -131,7 +131,7 @@ def test_offline_free_speed_drive_round_trips_table_2_1(capsys, tmp_path):
                        '--out', str(bag), '--json'])
     assert d['free_speed'] and 35.0 < d['speed_mps'] < 60.0
     data = load_trial(bag)
-    assert data.metadata['speed_mps'] == 0.0
+    assert data.metadata.speed_mps == 0.0
     assert data.stream('pedals')['time_s'].size == data.stream('steer_cmd')['time_s'].size
     out = _json(capsys, ['speed-choice', str(bag), '--models', 'surface,lct_width', '--json'])
     assert len(out['curves']) == 25

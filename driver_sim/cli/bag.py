@@ -37,12 +37,12 @@ def run(args: argparse.Namespace) -> int:
         emit(data, as_json=args.json, text=text)
         return 0
     m = read_bag_metadata(args.bag)
+    trial = m.trial
     data = {'path': str(m.path), 'storage': m.storage, 'messages': m.message_count,
-            'topics': m.topics, 'trial': m.trial}
+            'topics': m.topics, 'trial': trial.to_dict() if trial else {}}
     text = (f'{m.path}: {m.message_count} messages ({m.storage})\n'
             + '\n'.join(f'  {t} [{ty}]' for t, ty in sorted(m.topics.items()))
-            + (f"\n  trial: session {m.trial.get('session')}, index "
-               f"{m.trial.get('trial_index')}, speed {m.trial.get('speed_mps')} m/s"
-               if m.trial else ''))
+            + (f'\n  trial: session {trial.session}, index {trial.trial_index}, speed '
+               f'{trial.speed_mps} m/s' if trial else ''))
     emit(data, as_json=args.json, text=text)
     return 0

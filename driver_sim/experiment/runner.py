@@ -9,6 +9,7 @@ and every process is stopped whatever happens.
 
 from __future__ import annotations
 
+import dataclasses
 import signal
 import subprocess
 import threading
@@ -26,6 +27,7 @@ from driver_sim.experiment.domains import check_domain_id, claim_domain
 from driver_sim.experiment.processes import ProcessGroup, isolated_env
 from driver_sim.experiment.session import Session, Trial
 from driver_sim.io.params_file import params_for
+from driver_sim.trial_info import TrialInfo
 
 __all__ = ['ExperimentError', 'ExperimentRunner', 'TrialOutcome', 'git_revision']
 
@@ -143,25 +145,26 @@ class ExperimentRunner:
             files[node].write_text(yaml.safe_dump({node: {'ros__parameters': params}}))
         return files
 
-    def trial_metadata(self, trial: Trial, t0_s: float) -> dict[str, Any]:
-        """Everything worth knowing about a trial, recorded in its bag."""
+    def trial_info(self, trial: Trial, t0_s: float) -> TrialInfo:
+        """Everything worth knowing about a trial: its trial events carry it, its bag
+        records it."""
         s = self.session
-        meta: dict[str, Any] = {
-            **trial.to_dict(), 'session': s.name, 'subject': s.subject,
-            'steering': s.steering, 'clock_mode': s.clock_mode, 'description': s.description,
-            'road_seed': trial.road.seed, 'width_m': trial.width_m, 'track': trial.track,
-            'vehicle': params_for(s.vehicle), 'vehicle_file': s.vehicle,
-            'node_parameters': self.node_parameters(), 'git_revision': git_revision(),
-            'session_file': s.source, 'start_time_s': t0_s,
-            'driver_period_s': self.period_s, 'rate_hz': s.rate_hz,
-        }
-        if s.steering == 'virtual':
-            meta['driver'] = {'file': s.driver, 'truth': params_for(s.driver, 'virtual_driver')}
-        if s.speed_choice:
-            meta['speed_choice'] = {
-                'file': s.speed_choice,
-                **params_for(s.speed_choice, 'virtual_driver').get('speed_choice', {})}
-        return meta
+        driver = ({'file': s.driver, 'truth': params_for(s.driver, 'virtual_driver')}
+                  if s.steering == 'virtual' else {})
+        speed_choice = ({'file': s.speed_choice,
+                         **params_for(s.speed_choice, 'virtual_driver').get('speed_choice', {})}
+                        if s.speed_choice else {})
+        return TrialInfo(
+            session=s.name, trial_index=trial.index, track=trial.track,
+            speed_mps=trial.speed_mps, width_m=trial.width_m, warmup_s=trial.warmup_s,
+            initial_speed_mps=trial.initial_speed_mps, max_duration_s=trial.max_duration_s,
+            duration_s=trial.duration_s, time_limit_s=trial.time_limit_s, start_time_s=t0_s,
+            driver_period_s=self.period_s, rate_hz=s.rate_hz, road_seed=trial.road.seed,
+            road=dataclasses.asdict(trial.road), subject=s.subject,
+            description=s.description, steering=s.steering, clock_mode=s.clock_mode,
+            session_file=s.source, vehicle_file=s.vehicle, git_revision=git_revision(),
+            vehicle=params_for(s.vehicle), node_parameters=self.node_parameters(),
+            driver=driver, speed_choice=speed_choice)
 
     # -- running ----------------------------------------------------------------------
     def run(self) -> list[TrialOutcome]:
@@ -237,9 +240,9 @@ class ExperimentRunner:
     def _run_trial(self, node: Any, group: ProcessGroup, trial: Trial,
                    t0_s: float) -> TrialOutcome:
         wall0 = time.monotonic()
-        meta = self.trial_metadata(trial, t0_s)
+        info = self.trial_info(trial, t0_s)
         node.reset(trial.index)
-        node.publish_trial('start', self.session.name, trial, meta, t0_s)
+        node.publish_trial('start', info)
         self._say(f'trial {trial.index} (track {trial.track}): {trial.speed_mps:g} m/s, '
                   f'width {trial.width_m:g} m, road seed {trial.road.seed}')
         started = time.monotonic()
@@ -259,7 +262,7 @@ class ExperimentRunner:
                           'the recorder to write the last tick')
         else:
             node.spin(0.5)   # let the last real-time messages arrive
-        node.publish_trial('end', self.session.name, trial, meta, t0_s)
+        node.publish_trial('end', info)
         node.wait_for(lambda: node.closed, group, 60.0, 'the recorder to close the bag')
         wall = time.monotonic() - wall0
         self._say(f'trial {trial.index} done in {wall:.1f} s wall')

@@ -5,17 +5,16 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Any
 
 import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 
 from driver_sim.experiment.processes import ProcessGroup
-from driver_sim.experiment.session import Trial
 from driver_sim.nodes import convert
-from driver_sim.nodes.common import ACK_QOS, ACK_TOPIC, LATCHED_QOS, stream_qos
-from driver_sim_msgs.msg import StepAck, TrialEvent, VehicleState
+from driver_sim.nodes.common import publisher, subscription
+from driver_sim.trial_info import TrialInfo
+from driver_sim_msgs.msg import StepAck, VehicleState
 
 __all__ = ['RunnerNode']
 
@@ -29,11 +28,10 @@ class RunnerNode(Node):
         self._poll = poll     # called after every spin_once (the runner's signal check)
         self._executor = rclpy.executors.SingleThreadedExecutor(context=context)
         self._executor.add_node(self)
-        self._pub = self.create_publisher(TrialEvent, 'trial', LATCHED_QOS)
         mode = 'accelerated' if accelerated else 'realtime'
-        self.create_subscription(VehicleState, 'vehicle_state_sampled', self._on_state,
-                                 stream_qos(mode))
-        self.create_subscription(StepAck, ACK_TOPIC, self._on_ack, ACK_QOS)
+        self._pub = publisher(self, 'trial', mode)
+        subscription(self, 'vehicle_state_sampled', self._on_state, mode)
+        subscription(self, 'step_ack', self._on_ack, mode)
         self.reset(-1)
 
     def reset(self, trial_index: int) -> None:
@@ -45,12 +43,9 @@ class RunnerNode(Node):
         self.last_state: VehicleState | None = None
         self._first_stamp_s: float | None = None
 
-    def publish_trial(self, event: str, session: str, trial: Trial, meta: dict[str, Any],
-                      t0_s: float) -> None:
-        """Latched TrialEvent (start or end)."""
-        self._pub.publish(convert.trial_event(
-            session=session, index=trial.index, event=event, speed_mps=trial.speed_mps,
-            warmup_s=trial.warmup_s, metadata=meta, t_s=t0_s))
+    def publish_trial(self, event: str, info: TrialInfo) -> None:
+        """Latched TrialEvent `event` (start or end) of trial `info`."""
+        self._pub.publish(convert.trial_event(info, event=event))
 
     def _on_state(self, msg: VehicleState) -> None:
         if msg.trial_index != self.trial_index:

@@ -33,6 +33,7 @@ import yaml
 from driver_sim.errors import ConfigError
 from driver_sim.experiment.can_session import CanSection, can_section
 from driver_sim.io.road_spec import RoadSpec
+from driver_sim.trial_info import TRIAL_DEFAULTS
 
 __all__ = ['STEERING_SOURCES', 'Session', 'Trial', 'load_session']
 
@@ -75,9 +76,9 @@ class Trial:
     speed_mps: float
     width_m: float
     road: RoadSpec
-    warmup_s: float = 10.0
-    initial_speed_mps: float = 20.0
-    max_duration_s: float = 0.0
+    warmup_s: float = TRIAL_DEFAULTS.warmup_s
+    initial_speed_mps: float = TRIAL_DEFAULTS.initial_speed_mps
+    max_duration_s: float = TRIAL_DEFAULTS.max_duration_s
 
     @property
     def duration_s(self) -> float:
@@ -91,12 +92,6 @@ class Trial:
         if self.speed_mps > 0.0:
             return self.duration_s
         return self.max_duration_s or self.road.length_m / 5.0
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-able description (goes into the bag's metadata)."""
-        d = dataclasses.asdict(self)
-        d['duration_s'], d['time_limit_s'] = self.duration_s, self.time_limit_s
-        return d
 
 
 @dataclass(frozen=True)
@@ -225,8 +220,8 @@ def load_session(path: str | Path) -> Session:
         raise ConfigError(f'{p}: unknown key(s) {", ".join(unknown)}; valid keys: '
                           f'{", ".join(_SESSION_KEYS)}')
     road_defaults = dict(doc.get('road') or {})
-    warmup = float(doc.get('warmup_s', 10.0))
-    init_speed = float(doc.get('initial_speed_mps', 20.0))
+    warmup = float(doc.get('warmup_s', TRIAL_DEFAULTS.warmup_s))
+    init_speed = float(doc.get('initial_speed_mps', TRIAL_DEFAULTS.initial_speed_mps))
     trials = []
     for i, t in enumerate(doc.get('trials') or []):
         if not isinstance(t, dict):
@@ -252,7 +247,8 @@ def load_session(path: str | Path) -> Session:
                             speed_mps=float(t['speed_mps']), width_m=width, road=road,
                             warmup_s=float(t.get('warmup_s', warmup)),
                             initial_speed_mps=float(t.get('initial_speed_mps', init_speed)),
-                            max_duration_s=float(t.get('max_duration_s', 0.0))))
+                            max_duration_s=float(t.get('max_duration_s',
+                                                       TRIAL_DEFAULTS.max_duration_s))))
     return Session(
         name=str(doc.get('session', p.stem)), trials=tuple(trials),
         subject=str(doc.get('subject', '')), steering=str(doc.get('steering', 'virtual')),

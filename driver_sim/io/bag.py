@@ -9,7 +9,6 @@ anywhere. Each bag embeds its message definitions (MCAP schemas / sqlite3
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -22,6 +21,8 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 from driver_sim.errors import BagFormatError, ConfigError
+from driver_sim.topics import RECORDED_TOPICS, TOPICS
+from driver_sim.trial_info import TrialInfo
 
 __all__ = [
     'INTERFACE_PACKAGE',
@@ -38,21 +39,8 @@ INTERFACE_PACKAGE = 'driver_sim_msgs'
 TRIAL_METADATA_KEY = 'driver_sim.trial'
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 
-#: Every graph topic the recorder knows, with its type (names relative to the namespace).
-TOPIC_TYPES: dict[str, str] = {
-    'trial': 'driver_sim_msgs/msg/TrialEvent',
-    'road': 'driver_sim_msgs/msg/Road',
-    'vehicle_state': 'driver_sim_msgs/msg/VehicleState',
-    'steer_cmd': 'driver_sim_msgs/msg/SteerCommand',
-    'pedals': 'driver_sim_msgs/msg/Pedals',
-    'torque_demand': 'driver_sim_msgs/msg/TorqueDemand',
-    'lateral_error': 'driver_sim_msgs/msg/LateralError',
-    'driver_internals': 'driver_sim_msgs/msg/DriverInternals',
-    'wheel_state': 'driver_sim_msgs/msg/WheelState',
-    'vehicle_pose': 'geometry_msgs/msg/PoseStamped',
-    'road_markers': 'visualization_msgs/msg/MarkerArray',
-    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
-}
+#: Every topic the recorder records, with its type (`driver_sim.topics`, in bag order).
+TOPIC_TYPES: dict[str, str] = {name: TOPICS[name].type for name in RECORDED_TOPICS}
 
 
 def interface_dir() -> Path:
@@ -162,10 +150,21 @@ class BagMetadata:
     custom_data: dict[str, str]
 
     @property
-    def trial(self) -> dict[str, Any]:
-        """The trial metadata written by the recorder (empty if none)."""
+    def trial(self) -> TrialInfo | None:
+        """The trial metadata written by the recorder (None if there is none).
+
+        Raises
+        ------
+        BagFormatError
+            If it is not valid trial metadata (the message names the key).
+        """
         text = self.custom_data.get(TRIAL_METADATA_KEY, '')
-        return json.loads(text) if text else {}
+        if not text:
+            return None
+        try:
+            return TrialInfo.from_json(text, source=f'{self.path} trial metadata')
+        except ConfigError as err:
+            raise BagFormatError(str(err)) from err
 
 
 def read_bag_metadata(path: str | Path) -> BagMetadata:

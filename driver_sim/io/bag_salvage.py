@@ -11,7 +11,7 @@ rosbags. The original is never modified.
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +22,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from driver_sim.errors import BagFormatError, ConfigError
 from driver_sim.io.bag import TRIAL_METADATA_KEY
+from driver_sim.trial_info import TrialInfo
 
 __all__ = ['SalvageReport', 'salvage_bag']
 
@@ -156,19 +157,24 @@ def salvage_bag(bag: str | Path, out: str | Path | None = None) -> SalvageReport
     writer.open()
     out_conns = [writer.add_connection(t, mt, typestore=store) for t, mt, _ in conns]
     per_topic: dict[str, int] = {}
-    trial: dict[str, Any] | None = None
+    trial: TrialInfo | None = None
     for i, t_ns, data in sorted(rows, key=lambda r: r[1]):
         writer.write(out_conns[i], t_ns, data)
         topic = conns[i][0]
         per_topic[topic] = per_topic.get(topic, 0) + 1
         if topic == 'trial' and trial is None:
             msg = store.deserialize_cdr(data, conns[i][1])
-            trial = json.loads(msg.metadata_json or '{}')
-            trial.update(session=msg.session, trial_index=int(msg.trial_index),
-                         speed_mps=float(msg.speed_mps), warmup_s=float(msg.warmup_s))
+            try:
+                trial = TrialInfo.from_event(
+                    msg.metadata_json, session=msg.session, trial_index=msg.trial_index,
+                    event=msg.event, speed_mps=msg.speed_mps, warmup_s=msg.warmup_s,
+                    start_time_s=msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
+                    source=f'{src} trial event')
+            except ConfigError as err:
+                raise BagFormatError(str(err)) from err
     if trial is not None:
-        trial['salvaged_from'] = str(src)
-        writer.set_custom_data(TRIAL_METADATA_KEY, json.dumps(trial, default=str))
+        trial = dataclasses.replace(trial, salvaged_from=str(src))
+        writer.set_custom_data(TRIAL_METADATA_KEY, trial.to_json())
     writer.close()
     last = max((r[1] for r in rows), default=0)
     return SalvageReport(src, dst, len(rows), per_topic, truncated, last)

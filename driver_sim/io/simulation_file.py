@@ -24,6 +24,7 @@ from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.road import Road
 from driver_sim.io.bag import TOPIC_TYPES, TRIAL_METADATA_KEY, BagWriter, typestore
 from driver_sim.io.params_file import driver_mapping
+from driver_sim.trial_info import TrialInfo
 
 __all__ = ['write_simulation', 'write_simulation_bag']
 
@@ -56,7 +57,8 @@ def write_simulation_bag(result: SimulationResult | FreeSpeedResult, road: Road,
     path : str or Path
         Bag directory to create.
     metadata : dict, optional
-        More trial metadata (seeds, session names).
+        More trial metadata (seeds, session names): `TrialInfo` fields, which win over
+        those of the simulation.
     vehicle_width_m : float, optional
         W_v, for the buzzer state.
     warmup_s : float, optional
@@ -78,16 +80,17 @@ def write_simulation_bag(result: SimulationResult | FreeSpeedResult, road: Road,
     design = result.design_speed_mps if free else speed
     trial_speed = 0.0 if free else float(result.speed_mps)
     truth = driver_mapping(driver, design_speed_mps=trial_speed)
-    meta = {'session': 'simulation', 'trial_index': 0, 'track': 1, 'steering': 'virtual',
-            'speed_mps': trial_speed, 'width_m': float(result.lane_width_m[0]),
-            'warmup_s': warmup_s, 'start_time_s': t0,
-            'duration_s': float(result.time_s[-1] - t0), 'clock_mode': 'offline',
-            'driver': {'truth': truth}, 'road': {'name': road.name, **road.metadata},
-            'source': 'driver-sim simulate', **(metadata or {})}
-    meta['road_seed'] = meta.get('road_seed', road.metadata.get('seed'))
+    fields = {'session': 'simulation', 'trial_index': 0, 'track': 1, 'steering': 'virtual',
+              'speed_mps': trial_speed, 'width_m': float(result.lane_width_m[0]),
+              'warmup_s': warmup_s, 'start_time_s': t0,
+              'duration_s': float(result.time_s[-1] - t0), 'clock_mode': 'offline',
+              'driver': {'truth': truth}, 'road': {'name': road.name, **road.metadata},
+              'road_seed': road.metadata.get('seed'), 'source': 'driver-sim simulate',
+              **(metadata or {})}
+    info = TrialInfo.from_dict(fields, source='write_simulation_bag metadata')
     topics = (*_TOPICS, 'pedals') if free else _TOPICS
     writer = BagWriter(path, {t: TOPIC_TYPES[t] for t in topics}, storage=storage,
-                       custom_data={TRIAL_METADATA_KEY: json.dumps(meta, default=str)})
+                       custom_data={TRIAL_METADATA_KEY: info.to_json()})
 
     def header(t: float) -> Any:
         return types['std_msgs/msg/Header'](stamp=_stamp(types, t), frame_id='map')
@@ -96,9 +99,8 @@ def write_simulation_bag(result: SimulationResult | FreeSpeedResult, road: Road,
         writer.write(topic, int(round(t * 1e9)), store.serialize_cdr(msg, TOPIC_TYPES[topic]))
 
     write('trial', t0, types[TOPIC_TYPES['trial']](
-        header=header(t0), session=meta['session'], trial_index=0, event='start',
-        speed_mps=trial_speed, warmup_s=warmup_s,
-        metadata_json=json.dumps(meta, default=str)))
+        header=header(t0), session=info.session, trial_index=info.trial_index, event='start',
+        speed_mps=info.speed_mps, warmup_s=info.warmup_s, metadata_json=info.to_json()))
     write('road', t0, types[TOPIC_TYPES['road']](
         header=header(t0), trial_index=0, name=road.name, x0_m=road.x0_m, y0_m=road.y0_m,
         s_m=road.s_m.copy(), heading_rad=road.heading_rad.copy(), width_m=road.width_m.copy(),

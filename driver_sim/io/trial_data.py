@@ -16,6 +16,7 @@ from driver_sim.core.lateral_error import lane_departure
 from driver_sim.core.road import Road
 from driver_sim.errors import BagFormatError
 from driver_sim.io.bag import iter_raw, read_bag_metadata, typestore
+from driver_sim.trial_info import TrialInfo
 
 __all__ = ['TrialData', 'load_trial', 'trial_summary']
 
@@ -42,8 +43,9 @@ class TrialData:
     ----------
     path : Path
         The bag.
-    metadata : dict
-        The recorder's trial metadata (session, subject, speed, width, driver truth, ...).
+    metadata : TrialInfo
+        The recorder's trial metadata (session, subject, speed, width, driver truth, ...);
+        all defaults if the bag has none.
     road : Road or None
         The road driven.
     streams : dict
@@ -54,7 +56,7 @@ class TrialData:
     """
 
     path: Path
-    metadata: dict[str, Any]
+    metadata: TrialInfo
     road: Road | None
     streams: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
     message_counts: dict[str, int] = field(default_factory=dict)
@@ -130,7 +132,7 @@ def load_trial(path: str | Path, *, topics: tuple[str, ...] | None = None) -> Tr
         road = Road(np.asarray(road_msg.s_m), np.asarray(road_msg.heading_rad),
                     np.asarray(road_msg.width_m), road_msg.x0_m, road_msg.y0_m, road_msg.name,
                     json.loads(road_msg.metadata_json or '{}'))
-    return TrialData(p, meta.trial, road, streams, counts)
+    return TrialData(p, meta.trial or TrialInfo(), road, streams, counts)
 
 
 def trial_summary(data: TrialData, *, vehicle_width_m: float = 2.0) -> dict[str, float]:
@@ -153,7 +155,7 @@ def trial_summary(data: TrialData, *, vehicle_width_m: float = 2.0) -> dict[str,
     vs = data.stream('vehicle_state')
     le = data.stream('lateral_error')
     t0 = vs['time_s'][0]
-    warm = float(data.metadata.get('warmup_s', 0.0))
+    warm = data.metadata.warmup_s
     keep_v = vs['time_s'] >= t0 + warm
     keep_e = le['time_s'] >= t0 + warm
     steer = vs['steer_wheel_angle_rad'][keep_v]

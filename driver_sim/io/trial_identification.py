@@ -100,8 +100,8 @@ def identification_data_from_trial(trial: TrialData, *, sample_period_s: float =
     ConfigError
         If the trial is not at a fixed speed, or too short for the preview and warm-up.
     """
-    meta: dict[str, Any] = dict(trial.metadata)
-    speed = float(meta.get('speed_mps', 0.0) or 0.0)
+    info = trial.metadata
+    speed = info.speed_mps
     if speed <= 0.0:
         raise ConfigError(f'{trial.path}: identification needs a fixed-speed trial '
                           f'(speed_mps > 0), got {speed!r}; free-speed trials have no single U')
@@ -110,10 +110,10 @@ def identification_data_from_trial(trial: TrialData, *, sample_period_s: float =
                              'preview offsets')
     vs = trial.stream('vehicle_state')
     period = float(sample_period_s)
-    skip = float(meta.get('warmup_s', 10.0)) if skip_s is None else float(skip_s)
+    skip = info.warmup_s if skip_s is None else float(skip_s)
     t = vs['time_s']
     t0, t_end = float(t[0]), float(t[-1])
-    cmd = _accepted_steer(trial, meta)
+    cmd = _accepted_steer(trial)
     if cmd is not None:        # the last state (trial done) has no command: stop before it
         t_end = min(t_end, float(cmd[0][-1]))
     n = int(np.floor((t_end - t0 - skip) / period + 1e-9)) + 1
@@ -144,7 +144,8 @@ def identification_data_from_trial(trial: TrialData, *, sample_period_s: float =
                              s_hint_m=hint)
         offsets[k] = pv.offsets_m
         hint = pv.s_p0_m + speed * period
-    meta.update(bag_path=str(trial.path), skip_s=skip, t0_s=float(tk[0]))
+    meta: dict[str, Any] = {**info.to_dict(), 'bag_path': str(trial.path), 'skip_s': skip,
+                            't0_s': float(tk[0])}
     return IdentificationData(
         steer_wheel_angle_rad=steer, steer_wheel_rate_radps=np.gradient(steer, period),
         lateral_velocity_mps=states['lateral_velocity_mps'],
@@ -152,13 +153,12 @@ def identification_data_from_trial(trial: TrialData, *, sample_period_s: float =
         speed_mps=speed, sample_period_s=period, metadata=meta)
 
 
-def _accepted_steer(trial: TrialData, meta: dict[str, Any],
-                    ) -> tuple[FloatArray, FloatArray] | None:
+def _accepted_steer(trial: TrialData) -> tuple[FloatArray, FloatArray] | None:
     """(times, angles) of the steer_cmd source the vehicle accepted, if recorded."""
     cmd = trial.streams.get('steer_cmd')
     if cmd is None or cmd['time_s'].size < 10:
         return None
-    source = _SOURCE.get(str(meta.get('steering', '')))
+    source = _SOURCE.get(trial.metadata.steering)
     keep = (cmd['source'] == source) if source is not None else np.ones(cmd['time_s'].size,
                                                                         dtype=bool)
     if np.sum(keep) < 10:

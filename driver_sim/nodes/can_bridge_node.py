@@ -31,11 +31,8 @@ from driver_sim.nodes.can_common import (
     pedals_msg,
     wheel_state_msg,
 )
-from driver_sim.nodes.common import Diagnostics, declare, run_node, stream_qos
-from driver_sim_msgs.msg import Pedals, SteerCommand, TorqueDemand, WheelState
-
-STEER_TOPIC, PEDALS_TOPIC, WHEEL_TOPIC, TORQUE_TOPIC = (
-    'steer_cmd', 'pedals', 'wheel_state', 'torque_demand')
+from driver_sim.nodes.common import Diagnostics, declare, publisher, run_node, subscription
+from driver_sim_msgs.msg import SteerCommand, TorqueDemand
 
 
 def declare_bridge(node: Node) -> BridgeParams:
@@ -84,14 +81,13 @@ class CanBridgeNode(Node):
         protocol = declare_protocol(self)
         bus = declare_bus(self, bus_defaults)
         params = declare_bridge(self)
-        qos = stream_qos('realtime')
-        self._pub_steer = self.create_publisher(SteerCommand, STEER_TOPIC, qos)
-        self._pub_pedals = self.create_publisher(Pedals, PEDALS_TOPIC, qos)
-        self._pub_wheel = self.create_publisher(WheelState, WHEEL_TOPIC, qos)
+        self._pub_steer = publisher(self, 'steer_cmd', 'realtime')     # a human: real time
+        self._pub_pedals = publisher(self, 'pedals', 'realtime')
+        self._pub_wheel = publisher(self, 'wheel_state', 'realtime')
         self.bridge = CanBridge(protocol, params, bus, on_wheel=self._on_wheel,
                                 on_pedals=self._on_pedals, bus_factory=bus_factory,
                                 on_event=event_logger(self))
-        self.create_subscription(TorqueDemand, TORQUE_TOPIC, self._on_torque, qos)
+        subscription(self, 'torque_demand', self._on_torque, 'realtime')
         self.diagnostics = Diagnostics(self, 'can_bridge', self.bridge.diagnostics)
         self.bridge.start()
         self.get_logger().info(f'{bus.interface}:{bus.channel} with {protocol.source}')

@@ -1,10 +1,11 @@
 # SPDX-License-Identifier: Apache-2.0
-"""What every node shares: QoS, parameter declaration, diagnostics and ``main``."""
+"""What every node shares: QoS and topics, parameter declaration, diagnostics and ``main``."""
 
 from __future__ import annotations
 
 import cProfile
 import dataclasses
+import importlib
 import os
 import signal
 import sys
@@ -32,6 +33,7 @@ from rclpy.signals import SignalHandlerOptions
 from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.vehicle_model import VehicleParams
 from driver_sim.errors import ConfigError, DriverSimError
+from driver_sim.topics import topic
 
 __all__ = [
     'ACK_QOS',
@@ -44,13 +46,17 @@ __all__ = [
     'declare_speed_choice',
     'declare_vehicle',
     'make_executor',
+    'message_class',
+    'publisher',
+    'qos_profile',
     'run_node',
     'run_nodes',
     'stream_qos',
+    'subscription',
 ]
 
 CLOCK_MODES = ('realtime', 'accelerated')
-ACK_TOPIC = 'step_ack'
+ACK_TOPIC = topic('step_ack').name
 
 #: Road geometry, trial events: reliable, and late joiners get the last one.
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -64,6 +70,8 @@ ACK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
 #: Accelerated mode: nothing may be dropped; the lock-step bounds the backlog far below this.
 _LOCKSTEP_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE,
                            history=HistoryPolicy.KEEP_LAST)
+#: Low-rate and visualisation topics: what rclpy makes of a bare depth of 10.
+DEFAULT_QOS = QoSProfile(depth=10)
 
 
 #: Real time: sensor-data semantics (best effort, never blocks the 500 Hz loop) with a
@@ -86,6 +94,37 @@ def declare_clock_mode(node: Node) -> str:
 def stream_qos(clock_mode: str) -> QoSProfile:
     """QoS of the 20-500 Hz streams: sensor data in real time, reliable when lock-step."""
     return _REALTIME_QOS if clock_mode == 'realtime' else _LOCKSTEP_QOS
+
+
+def qos_profile(qos_class: str, clock_mode: str) -> QoSProfile:
+    """The QoSProfile of a `driver_sim.topics` QoS class in `clock_mode`."""
+    if qos_class == 'stream':
+        return stream_qos(clock_mode)
+    profiles = {'latched': LATCHED_QOS, 'ack': ACK_QOS, 'default': DEFAULT_QOS}
+    if qos_class not in profiles:
+        raise ConfigError(f'unknown QoS class {qos_class!r}; valid: stream, '
+                          f'{", ".join(profiles)}')
+    return profiles[qos_class]
+
+
+def message_class(type_name: str) -> type:
+    """The rclpy message class of ``package/msg/Name``."""
+    pkg, _, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)  # type: ignore[no-any-return]
+
+
+def publisher(node: Node, name: str, clock_mode: str) -> Any:
+    """A publisher of topic `name` with the table's type and QoS (`driver_sim.topics`)."""
+    t = topic(name)
+    return node.create_publisher(message_class(t.type), t.name, qos_profile(t.qos, clock_mode))
+
+
+def subscription(node: Node, name: str, callback: Callable[[Any], None], clock_mode: str, *,
+                 raw: bool = False) -> Any:
+    """A subscription to topic `name` with the table's type and QoS (raw: CDR bytes)."""
+    t = topic(name)
+    return node.create_subscription(message_class(t.type), t.name, callback,
+                                    qos_profile(t.qos, clock_mode), raw=raw)
 
 
 def _descriptor(description: str, low: float | None, high: float | None, value: Any,
@@ -187,7 +226,7 @@ class Diagnostics:
     def __init__(self, node: Node, name: str,
                  values: Callable[[], tuple[int, str, dict[str, Any]]]) -> None:
         self._node, self._name, self._values = node, name, values
-        self._pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._pub = publisher(node, '/diagnostics', 'realtime')
         node.create_timer(1.0, self.publish, clock=rclpy.clock.Clock())
 
     def publish(self) -> None:

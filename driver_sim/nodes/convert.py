@@ -3,8 +3,8 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
-from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -16,6 +16,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from driver_sim.core.lateral_error import LateralErrorSample
 from driver_sim.core.lqr_driver import DriverStep
 from driver_sim.core.road import Road
+from driver_sim.trial_info import TrialInfo
 from driver_sim_msgs.msg import (
     DriverInternals,
     LateralError,
@@ -229,24 +230,30 @@ def driver_internals(step: DriverStep, *, stamp_msg: Time, model: str, speed_mps
     return msg
 
 
-def trial_event(*, session: str, index: int, event: str, speed_mps: float, warmup_s: float,
-                metadata: dict[str, Any], t_s: float) -> TrialEvent:
-    """TrialEvent published by the experiment runner."""
+def trial_event(info: TrialInfo, *, event: str) -> TrialEvent:
+    """TrialEvent `event` (start | end) of trial `info`, stamped at its start time."""
+    info = dataclasses.replace(info, event=event)
     msg = TrialEvent()
-    msg.header.stamp = stamp(t_s)
-    msg.session, msg.trial_index, msg.event = session, int(index), event
-    msg.speed_mps, msg.warmup_s = float(speed_mps), float(warmup_s)
-    msg.metadata_json = json.dumps(metadata, default=str)
+    msg.header.stamp = stamp(info.start_time_s)
+    msg.session, msg.trial_index, msg.event = info.session, info.trial_index, info.event
+    msg.speed_mps, msg.warmup_s = info.speed_mps, info.warmup_s
+    msg.metadata_json = info.to_json()
     return msg
 
 
-def trial_from_msg(msg: TrialEvent) -> dict[str, Any]:
-    """The metadata of a TrialEvent, with its fixed fields merged in."""
-    meta: dict[str, Any] = json.loads(msg.metadata_json or '{}')
-    meta.update(session=msg.session, trial_index=int(msg.trial_index), event=msg.event,
-                speed_mps=float(msg.speed_mps), warmup_s=float(msg.warmup_s),
-                start_time_s=seconds(msg.header.stamp))
-    return meta
+def trial_from_msg(msg: TrialEvent) -> TrialInfo:
+    """The TrialInfo of a TrialEvent (its fixed fields win over its metadata).
+
+    Raises
+    ------
+    ConfigError
+        If the metadata is not a TrialInfo's JSON (the message names the key).
+    """
+    return TrialInfo.from_event(msg.metadata_json, session=msg.session,
+                                trial_index=msg.trial_index, event=msg.event,
+                                speed_mps=msg.speed_mps, warmup_s=msg.warmup_s,
+                                start_time_s=seconds(msg.header.stamp),
+                                source=f'trial event {msg.event!r} of trial {msg.trial_index}')
 
 
 def ack(*, node_name: str, trial_index: int, tick: int, status: str, t_s: float) -> StepAck:

@@ -13,18 +13,16 @@ from rclpy.node import Node
 from driver_sim.core.lateral_error import IntrinsicLateralError
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
-    ACK_QOS,
-    ACK_TOPIC,
-    LATCHED_QOS,
     Diagnostics,
     declare,
     declare_clock_mode,
+    publisher,
     run_node,
-    stream_qos,
+    subscription,
 )
 from driver_sim.sim.trial_readiness import TrialReadiness
 from driver_sim.sim.trial_stats import TrialStats
-from driver_sim_msgs.msg import LateralError, Road, StepAck, TrialEvent, VehicleState
+from driver_sim_msgs.msg import Road, TrialEvent, VehicleState
 
 
 class LateralErrorNode(Node):
@@ -36,12 +34,12 @@ class LateralErrorNode(Node):
         self._ack_every = declare(self, 'ack_every_ticks', 25,
                                   'accelerated: acknowledge every N ticks', low=1, high=100000)
         pct = declare(self, 'percentile', 95.0, 'running percentile of |e|', low=1.0, high=100.0)
-        qos = stream_qos(self._mode)
-        self._pub = self.create_publisher(LateralError, 'lateral_error', qos)
-        self._ack = self.create_publisher(StepAck, ACK_TOPIC, ACK_QOS)
-        self.create_subscription(Road, 'road', self._on_road, LATCHED_QOS)
-        self.create_subscription(TrialEvent, 'trial', self._on_trial, LATCHED_QOS)
-        self.create_subscription(VehicleState, 'vehicle_state', self._on_state, qos)
+        mode = self._mode
+        self._pub = publisher(self, 'lateral_error', mode)
+        self._ack = publisher(self, 'step_ack', mode)
+        subscription(self, 'road', self._on_road, mode)
+        subscription(self, 'trial', self._on_trial, mode)
+        subscription(self, 'vehicle_state', self._on_state, mode)
         self._road = None
         self._road_trial = -1
         self._vehicle_width = 2.0
@@ -64,8 +62,8 @@ class LateralErrorNode(Node):
             self._ready()
 
     def _on_trial(self, msg: TrialEvent) -> None:
-        meta = convert.trial_from_msg(msg)
-        if meta['event'] == 'start' and self._trial.on_start(meta['trial_index'], meta):
+        info = convert.trial_from_msg(msg)
+        if info.event == 'start' and self._trial.on_start(info):
             self._ready()
 
     def _ready(self) -> None:
@@ -86,7 +84,8 @@ class LateralErrorNode(Node):
         width = self._road.local(sample.s_m)[2]
         margin = (width - self._vehicle_width) / 2.0     # lane_margin_m, section 2.1.6
         out = abs(sample.lateral_error_m) > margin       # lane_departure
-        warm = t - self._t0 < self._trial.value(msg.trial_index, 'warmup_s', 0.0)
+        info = self._trial.info(msg.trial_index)     # None standalone: no warm-up
+        warm = info is not None and t - self._t0 < info.warmup_s
         if not warm:
             self._stats.add(sample.lateral_error_m, sample.heading_error_rad, out, dt)
         self._counts['states'] += 1

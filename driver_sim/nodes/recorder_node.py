@@ -1,17 +1,16 @@
 # SPDX-License-Identifier: Apache-2.0
 """Recorder: every graph topic into one rosbag2 per trial (MCAP by default), via rosbags.
 
-Topics (relative): sub every topic of ``io.bag.TOPIC_TYPES`` as raw CDR (latched ones with
-transient local), ``trial``; pub ``step_ack`` (ready when a bag is open, steps in
-accelerated mode, closed when a bag is finished), ``/diagnostics``. Messages are logged at
-their header stamp, so an accelerated run with the same seed gives the same bag. The bag
-is flushed every ``flush_period_s`` (wall time): a SIGKILL loses at most that much;
-SIGINT/SIGTERM close it cleanly.
+Topics (relative): sub every ``recorded`` topic of `driver_sim.topics` as raw CDR, with the
+table's QoS (latched ones transient local), ``trial``; pub ``step_ack`` (ready when a bag is
+open, steps in accelerated mode, closed when a bag is finished), ``/diagnostics``. Messages
+are logged at their header stamp, so an accelerated run with the same seed gives the same
+bag. The bag is flushed every ``flush_period_s`` (wall time): a SIGKILL loses at most that
+much; SIGINT/SIGTERM close it cleanly.
 """
 
 from __future__ import annotations
 
-import importlib
 import time
 
 from rclpy.clock import Clock as WallClock
@@ -22,24 +21,16 @@ from driver_sim.errors import ConfigError
 from driver_sim.io.bag import STORAGES, TOPIC_TYPES
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
-    ACK_QOS,
-    ACK_TOPIC,
-    LATCHED_QOS,
     Diagnostics,
     declare,
     declare_clock_mode,
+    publisher,
     run_node,
-    stream_qos,
+    subscription,
 )
 from driver_sim.sim.trial_recorder import TrialRecorder
-from driver_sim_msgs.msg import StepAck, TrialEvent
-
-_LATCHED = ('trial', 'road', 'road_markers')
-
-
-def _msg_class(type_name: str) -> type:
-    pkg, _, name = type_name.split('/')
-    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+from driver_sim.trial_info import TrialInfo
+from driver_sim_msgs.msg import TrialEvent
 
 
 class RecorderNode(Node):
@@ -65,46 +56,42 @@ class RecorderNode(Node):
         if unknown:
             raise ConfigError(f'unknown topic(s) {unknown}; known: {", ".join(TOPIC_TYPES)}')
         self._rec = TrialRecorder(out_dir, {t: TOPIC_TYPES[t] for t in names}, storage=storage)
-        self._ack = self.create_publisher(StepAck, ACK_TOPIC, ACK_QOS)
-        qos = stream_qos(self._mode)
+        self._ack = publisher(self, 'step_ack', self._mode)
         for t in names:
-            if t == 'trial':
-                continue
-            self.create_subscription(_msg_class(TOPIC_TYPES[t]), t, self._writer(t),
-                                     LATCHED_QOS if t in _LATCHED else
-                                     (10 if t.startswith('/') else qos), raw=True)
-        self.create_subscription(TrialEvent, 'trial', self._on_trial, LATCHED_QOS)
+            if t != 'trial':
+                subscription(self, t, self._writer(t), self._mode, raw=True)
+        subscription(self, 'trial', self._on_trial, self._mode)
         self._t0_ns, self._acked = 0, -1
         self._counts = {'messages': 0, 'bags': 0, 'flushes': 0}
         self.create_timer(flush, self._flush, clock=WallClock())
         Diagnostics(self, 'recorder', lambda: (0, str(self._rec.bag.path if self._rec.bag
                                                        else 'idle'), dict(self._counts)))
         if auto:
-            self._open({'session': 'standalone', 'trial_index': 0,
-                        'started_wall': time.strftime('%Y%m%dT%H%M%S')})
+            self._open(TrialInfo(session='standalone', trial_index=0,
+                                 started_wall=time.strftime('%Y%m%dT%H%M%S')))
 
-    def _open(self, trial: dict) -> None:
+    def _open(self, trial: TrialInfo) -> None:
         path = self._rec.open(trial)
         self._counts['bags'] += 1
-        self._t0_ns = int(round(trial.get('start_time_s', 0.0) * 1e9))
+        self._t0_ns = int(round(trial.start_time_s * 1e9))
         self._acked = -1
-        self.get_logger().info(f'recording trial {trial.get("trial_index")} to {path}')
-        self._send('ready', trial.get('trial_index', 0), 0)
+        self.get_logger().info(f'recording trial {trial.trial_index} to {path}')
+        self._send('ready', trial.trial_index, 0)
 
     def _send(self, status: str, trial: int, tick: int) -> None:
         self._ack.publish(convert.ack(node_name=self.get_name(), trial_index=int(trial),
                                       tick=tick, status=status, t_s=0.0))
 
     def _on_trial(self, msg: TrialEvent) -> None:
-        meta = convert.trial_from_msg(msg)
-        if meta['event'] == 'start':
-            self._open(meta)
+        info = convert.trial_from_msg(msg)
+        if info.event == 'start':
+            self._open(info)
             self._rec.write('trial', serialize_message(msg))
-        elif meta['event'] == 'end' and self._rec.bag is not None:
+        elif info.event == 'end' and self._rec.bag is not None:
             self._rec.write('trial', serialize_message(msg))
             path = self._rec.close()
             self.get_logger().info(f'closed {path}')
-            self._send('closed', meta['trial_index'], 0)
+            self._send('closed', info.trial_index, 0)
 
     def _writer(self, topic: str):  # noqa: ANN202
         def write(raw: bytes) -> None:
@@ -123,7 +110,7 @@ class RecorderNode(Node):
                          * 1e-9 / self._step_s))
         if tick >= self._acked + self._ack_every:
             self._acked = tick - tick % self._ack_every
-            self._send('step', self._rec.trial.get('trial_index', 0), self._acked)
+            self._send('step', self._rec.trial.trial_index, self._acked)
 
     def _flush(self) -> None:
         self._rec.flush()

@@ -11,17 +11,12 @@ from __future__ import annotations
 
 import dataclasses
 
-from nav_msgs.msg import Path
 from rclpy.node import Node
-from visualization_msgs.msg import MarkerArray
 
 from driver_sim.io.road_spec import RoadSpec, build_road
 from driver_sim.nodes import convert
-from driver_sim.nodes.common import LATCHED_QOS, Diagnostics, declare, run_node
-from driver_sim_msgs.msg import Road as RoadMsg
+from driver_sim.nodes.common import Diagnostics, declare, publisher, run_node, subscription
 from driver_sim_msgs.msg import TrialEvent
-
-ROAD_TOPIC, MARKER_TOPIC, PATH_TOPIC, TRIAL_TOPIC = 'road', 'road_markers', 'road_path', 'trial'
 
 _DOC = {
     'kind': 'random | curve_180 | chapter2 | straight | file', 'seed': 'road seed',
@@ -44,22 +39,22 @@ class RoadServerNode(Node):
         publish_now = declare(self, 'publish_on_start', True,
                               'publish the parameters\' road at start (standalone use)')
         self._spec = RoadSpec(**values)
-        self._pub = self.create_publisher(RoadMsg, ROAD_TOPIC, LATCHED_QOS)
-        self._markers = self.create_publisher(MarkerArray, MARKER_TOPIC, LATCHED_QOS)
-        self._path = self.create_publisher(Path, PATH_TOPIC, LATCHED_QOS)
+        self._pub = publisher(self, 'road', 'realtime')      # latched: mode-independent
+        self._markers = publisher(self, 'road_markers', 'realtime')
+        self._path = publisher(self, 'road_path', 'realtime')
         self._published = 0
         self._last = ''
         Diagnostics(self, 'road_server', lambda: (0, self._last, {'roads': self._published}))
-        self.create_subscription(TrialEvent, TRIAL_TOPIC, self._on_trial, LATCHED_QOS)
+        subscription(self, 'trial', self._on_trial, 'realtime')
         if publish_now:
             self._publish(self._spec, trial_index=0, t_s=0.0)
 
     def _on_trial(self, msg: TrialEvent) -> None:
-        meta = convert.trial_from_msg(msg)
-        if meta['event'] != 'start' or 'road' not in meta:
+        info = convert.trial_from_msg(msg)
+        if info.event != 'start' or info.road is None:
             return
-        spec = dataclasses.replace(self._spec, **meta['road'])
-        self._publish(spec, trial_index=meta['trial_index'], t_s=meta['start_time_s'])
+        spec = dataclasses.replace(self._spec, **info.road)
+        self._publish(spec, trial_index=info.trial_index, t_s=info.start_time_s)
 
     def _publish(self, spec: RoadSpec, *, trial_index: int, t_s: float) -> None:
         road = build_road(spec)

@@ -18,35 +18,24 @@ integration is `sim.vehicle_loop` over the core.
 
 from __future__ import annotations
 
-from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock as WallClock
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
-    ACK_QOS,
-    ACK_TOPIC,
-    LATCHED_QOS,
     Diagnostics,
     declare,
     declare_clock_mode,
     declare_vehicle,
+    publisher,
     run_node,
-    stream_qos,
+    subscription,
 )
 from driver_sim.sim.lockstep import LockStepGate
 from driver_sim.sim.vehicle_loop import TrialSetup, VehicleLoop
 from driver_sim.sim.vehicle_scheduler import Output, SchedulerParams, VehicleScheduler
-from driver_sim_msgs.msg import (
-    Pedals,
-    Road,
-    SteerCommand,
-    StepAck,
-    TorqueDemand,
-    TrialEvent,
-    VehicleState,
-)
+from driver_sim_msgs.msg import Pedals, Road, SteerCommand, StepAck, TrialEvent
 from driver_sim_msgs.srv import SelectSteeringSource
 
 SOURCES = {'human': SteerCommand.SOURCE_HUMAN, 'virtual': SteerCommand.SOURCE_VIRTUAL}
@@ -93,17 +82,17 @@ class VehicleDynamicsNode(Node):
         self._torque = declare(self, 'publish_torque', True, 'publish torque_demand')
         gate = LockStepGate(*(tuple(n.strip() for n in s.split(',')) for s in names))
         self._sched = VehicleScheduler(VehicleLoop(vehicle, 1.0 / rate, period), gate, params)
-        qos = stream_qos(self._mode)
-        self._pub = self.create_publisher(VehicleState, 'vehicle_state', qos)
-        self._pub_sampled = self.create_publisher(VehicleState, 'vehicle_state_sampled', qos)
-        self._pub_pose = self.create_publisher(PoseStamped, 'vehicle_pose', 10)
-        self._pub_torque = self.create_publisher(TorqueDemand, 'torque_demand', qos)
-        self._pub_clock = self.create_publisher(Clock, '/clock', 10)
-        self.create_subscription(SteerCommand, 'steer_cmd', self._on_steer, qos)
-        self.create_subscription(Pedals, 'pedals', self._on_pedals, qos)
-        self.create_subscription(Road, 'road', self._on_road, LATCHED_QOS)
-        self.create_subscription(TrialEvent, 'trial', self._on_trial, LATCHED_QOS)
-        self.create_subscription(StepAck, ACK_TOPIC, self._on_ack, ACK_QOS)
+        mode = self._mode
+        self._pub = publisher(self, 'vehicle_state', mode)
+        self._pub_sampled = publisher(self, 'vehicle_state_sampled', mode)
+        self._pub_pose = publisher(self, 'vehicle_pose', mode)
+        self._pub_torque = publisher(self, 'torque_demand', mode)
+        self._pub_clock = publisher(self, '/clock', mode)
+        subscription(self, 'steer_cmd', self._on_steer, mode)
+        subscription(self, 'pedals', self._on_pedals, mode)
+        subscription(self, 'road', self._on_road, mode)
+        subscription(self, 'trial', self._on_trial, mode)
+        subscription(self, 'step_ack', self._on_ack, mode)
         self.create_service(SelectSteeringSource, 'select_steering_source', self._on_select)
         Diagnostics(self, 'vehicle_dynamics', self._diagnostics)
         if self._mode == 'realtime':
@@ -135,11 +124,10 @@ class VehicleDynamicsNode(Node):
                                           now_s=self._now()))
 
     def _on_trial(self, msg: TrialEvent) -> None:
-        meta = convert.trial_from_msg(msg)
-        setup = TrialSetup(meta['trial_index'], meta['start_time_s'], meta['speed_mps'],
-                           float(meta.get('initial_speed_mps', 20.0)),
-                           float(meta.get('time_limit_s', meta.get('duration_s', 0.0))))
-        self._publish(self._sched.on_trial(meta['event'], setup, now_s=self._now()))
+        info = convert.trial_from_msg(msg)
+        setup = TrialSetup(info.trial_index, info.start_time_s, info.speed_mps,
+                           info.initial_speed_mps, info.time_limit_s)
+        self._publish(self._sched.on_trial(info.event, setup, now_s=self._now()))
 
     def _on_ack(self, msg: StepAck) -> None:
         self._publish(self._sched.on_ack(msg.node_name, msg.trial_index, msg.tick, msg.status,

@@ -22,24 +22,19 @@ from driver_sim.core.speed_control import FreeSpeedDriver
 from driver_sim.io.params_file import DRIVER_KEYS, virtual_driver_from_mapping
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
-    ACK_QOS,
-    ACK_TOPIC,
-    LATCHED_QOS,
     Diagnostics,
     declare,
     declare_clock_mode,
     declare_speed_choice,
     declare_vehicle,
+    publisher,
     run_node,
-    stream_qos,
+    subscription,
 )
 from driver_sim.sim.trial_readiness import TrialReadiness
 from driver_sim_msgs.msg import (
-    DriverInternals,
-    Pedals,
     Road,
     SteerCommand,
-    StepAck,
     TrialEvent,
     VehicleState,
 )
@@ -66,14 +61,14 @@ class VirtualDriverNode(Node):
         self._vehicle = declare_vehicle(self)
         self._speed_choice = declare_speed_choice(self)
         self._mode = declare_clock_mode(self)
-        qos = stream_qos(self._mode)
-        self._pub = self.create_publisher(SteerCommand, 'steer_cmd', qos)
-        self._pub_pedals = self.create_publisher(Pedals, 'pedals', qos)
-        self._pub_int = self.create_publisher(DriverInternals, 'driver_internals', qos)
-        self._ack = self.create_publisher(StepAck, ACK_TOPIC, ACK_QOS)
-        self.create_subscription(Road, 'road', self._on_road, LATCHED_QOS)
-        self.create_subscription(TrialEvent, 'trial', self._on_trial, LATCHED_QOS)
-        self.create_subscription(VehicleState, 'vehicle_state_sampled', self._on_state, qos)
+        mode = self._mode
+        self._pub = publisher(self, 'steer_cmd', mode)
+        self._pub_pedals = publisher(self, 'pedals', mode)
+        self._pub_int = publisher(self, 'driver_internals', mode)
+        self._ack = publisher(self, 'step_ack', mode)
+        subscription(self, 'road', self._on_road, mode)
+        subscription(self, 'trial', self._on_trial, mode)
+        subscription(self, 'vehicle_state_sampled', self._on_state, mode)
         self._road, self._trial = None, TrialReadiness()
         self._driver: LqrPreviewDriver | FreeSpeedDriver | None = None
         self._speed = 0.0
@@ -84,8 +79,8 @@ class VirtualDriverNode(Node):
             0, f'{self._params.driver.model} at {self._speed:g} m/s', dict(self._counts)))
 
     def _on_trial(self, msg: TrialEvent) -> None:
-        meta = convert.trial_from_msg(msg)
-        if meta['event'] == 'start' and self._trial.on_start(meta['trial_index'], meta):
+        info = convert.trial_from_msg(msg)
+        if info.event == 'start' and self._trial.on_start(info):
             self._ready()
 
     def _on_road(self, msg: Road) -> None:
@@ -98,7 +93,8 @@ class VirtualDriverNode(Node):
     @property
     def _trial_speed(self) -> float:
         """The trial's speed (0: free speed); 0 also standalone, with no start event."""
-        return float(self._trial.value(self._trial.index, 'speed_mps', 0.0))
+        info = self._trial.info(self._trial.index)
+        return info.speed_mps if info is not None else 0.0
 
     def _ready(self) -> None:
         """Road and start event in: design now if the trial is free-speed, then tell the

@@ -22,10 +22,8 @@ from driver_sim.can.device import DeviceParams, WheelDevice
 from driver_sim.can.emulator import HAND_MODES, ColumnParams, HandParams, WheelEmulator
 from driver_sim.can.link import BusConfig
 from driver_sim.nodes.can_common import declare_bus, declare_protocol, event_logger
-from driver_sim.nodes.common import Diagnostics, declare, run_node, stream_qos
+from driver_sim.nodes.common import Diagnostics, declare, run_node, subscription
 from driver_sim_msgs.msg import Pedals, SteerCommand
-
-HAND_TOPIC, PEDAL_TOPIC = 'hand_target', 'pedal_target'
 
 
 def declare_emulator(node: Node) -> WheelEmulator:
@@ -104,9 +102,8 @@ class WheelEmulatorNode(Node):
         emulator = declare_emulator(self)
         self.device = WheelDevice(protocol, emulator, declare_device(self), bus,
                                   bus_factory=bus_factory, on_event=event_logger(self))
-        qos = stream_qos('realtime')
-        self.create_subscription(SteerCommand, HAND_TOPIC, self._on_hand, qos)
-        self.create_subscription(Pedals, PEDAL_TOPIC, self._on_pedals, qos)
+        subscription(self, 'hand_target', self._on_hand, 'realtime')   # the rig: real time
+        subscription(self, 'pedal_target', self._on_pedals, 'realtime')
         Diagnostics(self, 'wheel_emulator', lambda: (
             0 if self.device.link.is_open else 2, f'hand {emulator.hand.mode}',
             self.device.stats()))

@@ -25,6 +25,7 @@ from typing import Any
 
 from driver_sim.errors import ConfigError, DriverSimError
 from driver_sim.io.results_store import ResultsStore, fit_row
+from driver_sim.trial_info import TrialInfo
 
 __all__ = ['BatchSummary', 'FitJob', 'expand_bags', 'make_jobs', 'run_batch', 'run_job',
            'split_free_speed']
@@ -124,10 +125,10 @@ def split_free_speed(bags: Iterable[Path]) -> tuple[list[Path], list[Path]]:
     fixed, free = [], []
     for bag in bags:
         try:
-            speed = read_bag_metadata(bag).trial.get('speed_mps')
+            info = read_bag_metadata(bag).trial
         except (DriverSimError, ValueError):
-            speed = None
-        (free if speed is not None and float(speed) <= 0.0 else fixed).append(bag)
+            info = None
+        (free if info is not None and info.speed_mps <= 0.0 else fixed).append(bag)
     return fixed, free
 
 
@@ -175,13 +176,17 @@ def _software() -> str:
     return f'driver_sim {v} ({git_revision()})'
 
 
-def _bag_columns(meta: dict[str, Any], job: FitJob) -> dict[str, Any]:
-    truth = (meta.get('driver') or {}).get('truth')
-    return {'bag_path': job.bag, 'bag_fingerprint': job.fingerprint,
-            'session': meta.get('session'), 'subject': meta.get('subject'),
-            'track': meta.get('track'), 'trial_index': meta.get('trial_index'),
-            'speed_mps': meta.get('speed_mps'), 'width_m': meta.get('width_m'),
-            'road_seed': meta.get('road_seed'), 'steering': meta.get('steering'),
+def _bag_columns(info: TrialInfo | None, job: FitJob) -> dict[str, Any]:
+    columns: dict[str, Any] = {'bag_path': job.bag, 'bag_fingerprint': job.fingerprint}
+    if info is None:      # the bag could not be read
+        return {**columns, **dict.fromkeys(('session', 'subject', 'track', 'trial_index',
+                                            'speed_mps', 'width_m', 'road_seed', 'steering',
+                                            'truth_json'))}
+    truth = info.driver.get('truth')
+    return {**columns, 'session': info.session, 'subject': info.subject,
+            'track': info.track, 'trial_index': info.trial_index,
+            'speed_mps': info.speed_mps, 'width_m': info.width_m,
+            'road_seed': info.road_seed, 'steering': info.steering,
             'truth_json': json.dumps(truth) if truth else None}
 
 
@@ -206,10 +211,10 @@ def run_job(job: FitJob) -> list[dict[str, Any]]:
     from driver_sim.io.trial_identification import identification_data_from_trial
 
     keys = job.keys()
-    meta: dict[str, Any] = {}
+    meta: TrialInfo | None = None
     try:
         trial = load_trial(job.bag)
-        meta = dict(trial.metadata)
+        meta = trial.metadata
         data = identification_data_from_trial(trial)
         options = _options(job)
         with warnings.catch_warnings():
@@ -233,11 +238,11 @@ def run_job(job: FitJob) -> list[dict[str, Any]]:
         return error_rows(job, f'{type(err).__name__}: {err}\n{traceback.format_exc()}', meta)
 
 
-def error_rows(job: FitJob, message: str, meta: dict[str, Any] | None = None,
+def error_rows(job: FitJob, message: str, meta: TrialInfo | None = None,
                ) -> list[dict[str, Any]]:
     """Store rows recording that `job` failed."""
     delays = job.delays_s if job.mode == 'sweep' else job.delays_s[:1]
-    return [{'job_key': k, **_bag_columns(meta or {}, job), 'model': job.model,
+    return [{'job_key': k, **_bag_columns(meta, job), 'model': job.model,
              'delay_s': d, 'delay_mode': job.mode, 'noise_order': job.noise_order,
              'status': 'error', 'message': message[:4000]}
             for k, d in zip(job.keys(), delays)]

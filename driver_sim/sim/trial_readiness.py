@@ -12,7 +12,7 @@ when it says the trial is complete.
 
 from __future__ import annotations
 
-from typing import Any
+from driver_sim.trial_info import TrialInfo
 
 __all__ = ['TrialReadiness']
 
@@ -26,13 +26,13 @@ class TrialReadiness:
     ----------
     index : int
         The trial being collected (-1 before any).
-    start : dict or None
-        The start event's metadata (``convert.trial_from_msg``) of `index`, if in.
+    start : TrialInfo or None
+        The start event (``convert.trial_from_msg``) of `index`, if in.
     """
 
     def __init__(self) -> None:
         self.index = -1
-        self.start: dict[str, Any] | None = None
+        self.start: TrialInfo | None = None
         self._road = False
         self._announced = False
 
@@ -40,10 +40,11 @@ class TrialReadiness:
         if index != self.index:
             self.index, self.start, self._road, self._announced = index, None, False, False
 
-    def on_start(self, index: int, meta: dict[str, Any]) -> bool:
-        """The start event of trial `index`; True when this completes it (once per trial)."""
-        self._select(index)
-        self.start = dict(meta)
+    def on_start(self, info: TrialInfo) -> bool:
+        """The start event of trial ``info.trial_index``; True when this completes it (once
+        per trial)."""
+        self._select(info.trial_index)
+        self.start = info
         return self._announce_once()
 
     def on_road(self, index: int) -> bool:
@@ -63,9 +64,9 @@ class TrialReadiness:
             return True
         return False
 
-    def value(self, index: int, key: str, default: Any) -> Any:
-        """`key` of trial `index`'s start event, or `default` if it is not in (standalone
-        use: a vehicle started by a road alone has no start event)."""
-        if index != self.index or self.start is None:
-            return default
-        return self.start.get(key, default)
+    def info(self, index: int) -> TrialInfo | None:
+        """Trial `index`'s start event, or None if it is not in (standalone use: a vehicle
+        started by a road alone has no start event)."""
+        if index != self.index:
+            return None
+        return self.start

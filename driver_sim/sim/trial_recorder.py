@@ -3,13 +3,12 @@
 
 from __future__ import annotations
 
-import json
 import re
 import struct
 from pathlib import Path
-from typing import Any
 
 from driver_sim.io.bag import TRIAL_METADATA_KEY, BagWriter
+from driver_sim.trial_info import TrialInfo
 
 __all__ = ['TrialRecorder', 'header_stamp_ns', 'trial_index_after_header']
 
@@ -60,18 +59,18 @@ class TrialRecorder:
                  storage: str = 'mcap') -> None:
         self.out_dir, self.topics, self.storage = Path(out_dir), dict(topics), storage
         self.bag: BagWriter | None = None
-        self.trial: dict[str, Any] = {}
+        self.trial = TrialInfo()
         self.bags_closed: list[Path] = []
         self._last_road: tuple[int, bytes] | None = None
         self.last_ns: dict[str, int] = {}
 
-    def open(self, trial: dict[str, Any]) -> Path:
+    def open(self, trial: TrialInfo) -> Path:
         """Close any open bag and start the bag of `trial` (its metadata is recorded)."""
         self.close()
-        session = _slug(str(trial.get('session') or 'standalone'))
-        name = f"trial_{int(trial.get('trial_index', 0)):02d}"
-        if 'track' in trial:
-            name += f"_track_{int(trial['track']):02d}"
+        session = _slug(trial.session or 'standalone')
+        name = f'trial_{trial.trial_index:02d}'
+        if trial.track is not None:
+            name += f'_track_{trial.track:02d}'
         path = self.out_dir / session / name
         n = 1
         while path.exists():
@@ -79,10 +78,10 @@ class TrialRecorder:
             path = self.out_dir / session / f'{name}_{n}'
         path.parent.mkdir(parents=True, exist_ok=True)
         self.bag = BagWriter(path, self.topics, storage=self.storage,
-                             custom_data={TRIAL_METADATA_KEY: json.dumps(trial, default=str)})
-        self.trial = dict(trial)
+                             custom_data={TRIAL_METADATA_KEY: trial.to_json()})
+        self.trial = trial
         self.last_ns = {}
-        if self._last_road and self._last_road[0] == int(trial.get('trial_index', -1)):
+        if self._last_road and self._last_road[0] == trial.trial_index:
             self.write('road', self._last_road[1])
         return path
 

@@ -34,7 +34,7 @@ def test_demo_hardware_path_session_drives_a_trial_through_can(tmp_path):
     assert np.sqrt(np.mean(vs['steer_wheel_angle_rad'] ** 2)) > 0.01   # someone steered
     hands = data.stream('driver_internals')                      # the hands' driver
     assert hands['time_s'].size > 0.9 * duration * 20
-    assert data.metadata['node_parameters']['wheel_emulator']['hand_mode'] == 'track'
+    assert data.metadata.node_parameters['wheel_emulator']['hand_mode'] == 'track'
     ts = typestore()
     lost = [int(kv.value) for topic, typ, _, raw in iter_raw(outcomes[0].bag_path)
             if topic == '/diagnostics'

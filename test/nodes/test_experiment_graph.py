@@ -68,9 +68,9 @@ def test_every_published_state_is_recorded_in_lock_step(graph_run):
         assert le['time_s'].size == vs['tick'].size
         assert data.stream('steer_cmd')['time_s'].size == n_ticks // 25
         assert np.all(np.diff(vs['time_s']) > 0)
-        assert data.metadata['road_seed'] == SEED + o.trial.index
-        assert data.metadata['driver']['truth']['q_theta'] == 19.4   # Table 5.4
-        assert 'git_revision' in data.metadata and 'node_parameters' in data.metadata
+        assert data.metadata.road_seed == SEED + o.trial.index
+        assert data.metadata.driver['truth']['q_theta'] == 19.4   # Table 5.4
+        assert data.metadata.git_revision and data.metadata.node_parameters
 
 
 def test_bags_decode_with_an_independent_reader_and_no_type_registration(graph_run):

@@ -64,8 +64,8 @@ def test_the_virtual_driver_drives_the_pedals_and_the_vehicle_answers(free_run):
     assert speed[0] == 20.0 and speed.max() > u_cc + 5.0           # sped up on the straight
     peak = int(np.argmax(speed[:speed.size // 2]))                # then slowed for the curve
     assert speed[peak:].min() < speed[peak] - 5.0 and pedals['throttle_ratio'].min() < 0.5
-    assert data.metadata['speed_choice']['a4_mps'] == 32.3
-    assert data.road is not None and data.metadata['speed_mps'] == 0.0
+    assert data.metadata.speed_choice['a4_mps'] == 32.3
+    assert data.road is not None and data.metadata.speed_mps == 0.0
 
 
 def test_graph_matches_the_core_free_speed_drive_to_the_bit(free_run):

@@ -15,6 +15,7 @@ from ros_helpers import PARAMS
 from driver_sim.core.road_generators import straight_road
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import ACK_QOS, ACK_TOPIC, LATCHED_QOS
+from driver_sim.trial_info import TrialInfo
 from driver_sim_msgs.msg import Road, StepAck, TrialEvent
 
 pytestmark = pytest.mark.ros
@@ -38,7 +39,7 @@ def test_ready_needs_both_the_road_and_the_start_event(nodes, probe):
                      and a.trial_index == 4}
     assert ready() == set()
     trial = probe.node.create_publisher(TrialEvent, 'trial', LATCHED_QOS)
-    trial.publish(convert.trial_event(session='s', index=4, event='start', speed_mps=20.0,
-                                      warmup_s=2.0, metadata={}, t_s=0.0))
+    trial.publish(convert.trial_event(TrialInfo(session='s', trial_index=4, speed_mps=20.0,
+                                                warmup_s=2.0), event='start'))
     probe.spin_until(lambda: ready() == set(NODES), 10.0, 'both ready for trial 4')
     assert sum(a.status == 'ready' for a in acks) == 2            # once each
