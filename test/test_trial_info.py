@@ -116,3 +116,19 @@ def test_to_dict_copies_the_nested_records():
     d = info.to_dict()
     d['driver']['truth']['q_y'] = 99.0
     assert info.driver['truth']['q_y'] == 0.14
+
+
+def test_a_bag_written_before_trial_info_reads_and_a_bad_one_names_bag_and_key(tmp_path):
+    from driver_sim.errors import BagFormatError
+    from driver_sim.io.bag import TOPIC_TYPES, TRIAL_METADATA_KEY, BagWriter, read_bag_metadata
+
+    def bag(name: str, meta: dict) -> object:
+        w = BagWriter(tmp_path / name, {'trial': TOPIC_TYPES['trial']},
+                      custom_data={TRIAL_METADATA_KEY: json.dumps(meta)})
+        w.close()
+        return read_bag_metadata(tmp_path / name)
+
+    info = bag('old', OLD_BAG_METADATA).trial
+    assert info is not None and info.session == 'test_graph' and info.warmup_s == 2.0
+    with pytest.raises(BagFormatError, match=r"bad trial metadata: unknown key 'spede'"):
+        _ = bag('bad', {**OLD_BAG_METADATA, 'spede': 1.0}).trial
