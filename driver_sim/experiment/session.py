@@ -34,6 +34,7 @@ import yaml
 from driver_sim.errors import ConfigError
 from driver_sim.experiment.can_session import CanSection, can_section
 from driver_sim.io.road_spec import RoadSpec
+from driver_sim.trial_info import TRIAL_DEFAULTS
 
 __all__ = ['STEERING_SOURCES', 'Session', 'Trial', 'load_session']
 
@@ -76,9 +77,9 @@ class Trial:
     speed_mps: float
     width_m: float
     road: RoadSpec
-    warmup_s: float = 10.0
-    initial_speed_mps: float = 20.0
-    max_duration_s: float = 0.0
+    warmup_s: float = TRIAL_DEFAULTS.warmup_s
+    initial_speed_mps: float = TRIAL_DEFAULTS.initial_speed_mps
+    max_duration_s: float = TRIAL_DEFAULTS.max_duration_s
 
     @property
     def duration_s(self) -> float:
@@ -92,12 +93,6 @@ class Trial:
         if self.speed_mps > 0.0:
             return self.duration_s
         return self.max_duration_s or self.road.length_m / 5.0
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-able description (goes into the bag's metadata)."""
-        d = dataclasses.asdict(self)
-        d['duration_s'], d['time_limit_s'] = self.duration_s, self.time_limit_s
-        return d
 
 
 @dataclass(frozen=True)
@@ -286,9 +281,9 @@ def load_session(path: str | Path) -> Session:
     road_defaults = doc.get('road') or {}
     if not isinstance(road_defaults, dict):
         raise ConfigError(f'{p}: road must be a mapping of road keys, got {road_defaults!r}')
-    warmup = _number(doc.get('warmup_s', 10.0), f'{p}: warmup_s')
-    init_speed = _number(doc.get('initial_speed_mps', 20.0), f'{p}: initial_speed_mps',
-                         low_open=True)
+    warmup = _number(doc.get('warmup_s', TRIAL_DEFAULTS.warmup_s), f'{p}: warmup_s')
+    init_speed = _number(doc.get('initial_speed_mps', TRIAL_DEFAULTS.initial_speed_mps),
+                         f'{p}: initial_speed_mps', low_open=True)
     vehicle = _resolve(str(doc.get('vehicle', 'params/vehicle.yaml')), p.parent)
     vehicle_width = _vehicle_width_m(vehicle)
     trials_doc = doc.get('trials') or []
@@ -325,8 +320,9 @@ def load_session(path: str | Path) -> Session:
                       initial_speed_mps=_number(t.get('initial_speed_mps', init_speed),
                                                 f'{where} initial_speed_mps',
                                                 low_open=True),
-                      max_duration_s=_number(t.get('max_duration_s', 0.0),
-                                             f'{where} max_duration_s'))
+                      max_duration_s=_number(
+                          t.get('max_duration_s', TRIAL_DEFAULTS.max_duration_s),
+                          f'{where} max_duration_s'))
         if road.kind in ('random', 'straight') and speed > 0.0 \
                 and trial.duration_s <= trial_warmup:
             raise ConfigError(f'{where}: its {road.length_m:g} m road lasts '

@@ -28,7 +28,7 @@ REPO = Path(__file__).resolve().parents[2]
 PACKAGE = REPO / 'driver_sim'
 
 #: The README's layer table: room -> the rooms of driver_sim it may import, besides itself
-#: and ``driver_sim.errors`` (which every room may import). Top-level modules are rooms too.
+#: and the CONTRACTS below (which every room may import). Top-level modules are rooms too.
 LAYERS: dict[str, frozenset[str]] = {
     'core': frozenset(),
     'identification': frozenset({'core'}),
@@ -44,6 +44,8 @@ LAYERS: dict[str, frozenset[str]] = {
                       'offline', 'plotting', 'provenance', 'sim'}),
     'plotting': frozenset({'core'}),
     'provenance': frozenset(),
+    'trial_info': frozenset(),
+    'topics': frozenset(),
     'errors': frozenset(),
 }
 
@@ -64,6 +66,8 @@ FORBIDDEN: dict[str, tuple[str, ...]] = {
     'plotting': ROS + ('rosbags', 'mcap', 'yaml', 'can', 'cantools', 'dask'),
     'provenance': ROS + NUMERICS_ONLY,
     'errors': ROS + NUMERICS_ONLY,
+    'trial_info': ROS + NUMERICS_ONLY,
+    'topics': ROS + NUMERICS_ONLY,
     'cli': ROS,
 }
 #: The only modules outside nodes/ that talk ROS: the experiment runner (rclpy, started
@@ -111,6 +115,10 @@ def _imports() -> dict[str, set[str]]:
 
 IMPORTS = _imports()
 
+#: Rooms every room may import: the error tree, the trial contract and the topic table
+#: (plain data with no imports of their own beyond errors).
+CONTRACTS = frozenset({'errors', 'trial_info', 'topics'})
+
 
 def test_every_room_of_the_package_is_in_the_layer_table():
     rooms = {_room(m) for m in IMPORTS} - {''}
@@ -120,7 +128,7 @@ def test_every_room_of_the_package_is_in_the_layer_table():
 
 @pytest.mark.parametrize('room', sorted(LAYERS))
 def test_each_room_imports_only_the_rooms_the_table_allows(room):
-    allowed = LAYERS[room] | {room, 'errors'}
+    allowed = LAYERS[room] | {room} | CONTRACTS
     bad = {f'{m} imports {n}' for m, names in IMPORTS.items() if _room(m) == room
            for n in names if n.split('.')[0] == 'driver_sim' and n != 'driver_sim'
            and _room(n) not in allowed}
@@ -225,7 +233,7 @@ def test_core_has_the_expected_modules():
 
 def _reach(room: str) -> set[str]:
     """The rooms `room` may reach through the table, itself and errors included."""
-    seen, todo = {room, 'errors'}, [room]
+    seen, todo = {room} | CONTRACTS, [room]
     while todo:
         for r in LAYERS[todo.pop()] - seen:
             seen.add(r)
