@@ -53,11 +53,18 @@ class TrialRecorder:
         topic -> type to record.
     storage : {'mcap', 'sqlite3'}
         Storage plugin.
+    flush_sim_period_s : float, optional
+        Also flush whenever a topic's newest stamp is this far (simulated time) past that
+        topic's newest stamp at the last flush: a SIGKILL then loses less than this much
+        simulated time of any topic, however fast an accelerated session runs and however
+        the streams interleave (the recorder node flushes on wall time as well).
     """
 
     def __init__(self, out_dir: str | Path, topics: dict[str, str], *,
-                 storage: str = 'mcap') -> None:
+                 storage: str = 'mcap', flush_sim_period_s: float = 1.0) -> None:
         self.out_dir, self.topics, self.storage = Path(out_dir), dict(topics), storage
+        self._flush_sim_ns = int(round(flush_sim_period_s * 1e9))
+        self._flushed_ns: dict[str, int] = {}
         self.bag: BagWriter | None = None
         self.trial = TrialInfo()
         self.bags_closed: list[Path] = []
@@ -81,6 +88,7 @@ class TrialRecorder:
                              custom_data={TRIAL_METADATA_KEY: trial.to_json()})
         self.trial = trial
         self.last_ns = {}
+        self._flushed_ns = {}
         if self._last_road and self._last_road[0] == trial.trial_index:
             self.write('road', self._last_road[1])
         return path
@@ -98,11 +106,14 @@ class TrialRecorder:
             t = fallback_ns or max(self.last_ns.values(), default=0)
         self.bag.write(topic, t, raw)
         self.last_ns[topic] = t
+        if t - self._flushed_ns.setdefault(topic, t) >= self._flush_sim_ns:
+            self.flush()
 
     def flush(self) -> None:
         """Make what is written survive a kill."""
         if self.bag is not None:
             self.bag.flush()
+            self._flushed_ns = dict(self.last_ns)
 
     def close(self) -> Path | None:
         """Finish the open bag, if any; returns its path."""

@@ -83,3 +83,45 @@ def test_salvage_refuses_to_overwrite_and_explains_an_empty_directory(tmp_path):
     (tmp_path / 'empty').mkdir()
     with pytest.raises(BagFormatError, match='no .mcap or .db3 file'):
         salvage_bag(tmp_path / 'empty')
+
+
+def test_sigkilled_accelerated_recorder_loses_at_most_one_second_of_simulated_time(
+        nodes, probe, tmp_path):
+    """Accelerated sessions run ~18x real time, so 0.5 s of wall time was 4-5 s of data.
+    The recorder also flushes every 1 s of simulated time: after it has acknowledged tick
+    K (it acknowledges what it has written), a SIGKILL keeps every tick up to K - 500.
+    The wall-time flush is set to 60 s here, so only the simulated-time rule can hold."""
+    from driver_sim.nodes.common import ACK_QOS, stream_qos
+    from driver_sim_msgs.msg import LateralError, StepAck
+
+    nodes.start('recorder', '-p', f'out_dir:={tmp_path / "bags"}', '-p',
+                'topics:=vehicle_state,lateral_error', '-p', 'flush_period_s:=60.0', '-p',
+                'clock_mode:=accelerated', '-p', 'ack_every_ticks:=25')
+    qos = stream_qos('accelerated')
+    pub_s = probe.node.create_publisher(VehicleState, 'vehicle_state', qos)
+    pub_e = probe.node.create_publisher(LateralError, 'lateral_error', qos)
+    acks = probe.collect(StepAck, 'step_ack', ACK_QOS)
+    probe.spin_until(lambda: pub_s.get_subscription_count() > 0
+                     and pub_e.get_subscription_count() > 0, 30.0, 'the recorder')
+    probe.spin_until(lambda: any(a.status == 'ready' for a in acks), 30.0, 'ready')
+    n = 5000                                           # 10 s of simulated time at 500 Hz
+    for k in range(n):
+        stamp = convert.stamp(k / RATE_HZ)
+        s = VehicleState(trial_index=0, tick=k, speed_mps=20.0)
+        s.header.stamp = stamp
+        e = LateralError(lateral_error_m=0.01 * (k % 7))
+        e.header.stamp = stamp
+        pub_s.publish(s)
+        pub_e.publish(e)
+        if k % 250 == 249:   # as the lock-step does: never more than ~1 s ahead of the recorder
+            probe.spin_until(lambda k=k: any(a.status == 'step' and a.tick >= k - 500
+                                             for a in acks), 60.0, f'an ack of tick {k - 500}')
+    probe.spin_until(lambda: any(a.status == 'step' and a.tick >= n - 25 for a in acks), 60.0,
+                     'the recorder to acknowledge every tick')
+    acked = max(a.tick for a in acks if a.status == 'step')
+    nodes.stop('recorder', signal.SIGKILL)
+    report = salvage_bag(tmp_path / 'bags' / 'standalone' / 'trial_00')
+    ticks = load_trial(report.output).stream('vehicle_state')['tick']
+    assert ticks.tolist() == list(range(ticks.size))          # nothing missing before
+    assert ticks[-1] >= acked - RATE_HZ * 1.0, \
+        f'lost {(acked - ticks[-1]) / RATE_HZ:.2f} s of simulated data'
