@@ -20,6 +20,7 @@ from driver_sim.core.free_speed import FreeSpeedResult, simulate_free_speed
 from driver_sim.core.lqr_driver import NOISE_ENTRIES, VirtualDriverParams
 from driver_sim.core.noise import NOISE_COLOURS, NoiseParams
 from driver_sim.errors import ConfigError
+from driver_sim.io.memory import check_run_fits
 from driver_sim.io.params_file import (
     params_for,
     speed_choice_from_mapping,
@@ -75,10 +76,18 @@ def virtual_driver_from_args(args: argparse.Namespace) -> VirtualDriverParams:
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, summarise and optionally write the time series."""
-    if not args.speed_mps > 0.0:
+    if not 0.0 < args.speed_mps < float('inf'):
         raise ConfigError(f'--speed-mps must be > 0, got {args.speed_mps!r}; the virtual '
                           'driver drives forwards at a fixed speed')
+    if not 0.0 < args.duration_s < float('inf'):
+        raise ConfigError(f'--duration-s must be a finite number > 0, got {args.duration_s!r}')
     vdp = virtual_driver_from_args(args)
+    top_speed = args.speed_mps
+    if args.speed_choice:
+        top_speed = max(top_speed, 65.0)     # Appendix B: the car's top speed
+    check_run_fits(duration_s=args.duration_s, sample_period_s=vdp.driver.sample_period_s,
+                   road_length_m=top_speed * (args.duration_s + vdp.driver.preview_time_s),
+                   flag=f'--duration-s {args.duration_s:g}')
     vehicle = load_vehicle(args.vehicle)
     seed = args.noise_seed if args.noise_seed is not None else args.seed + 1000
     rng = np.random.default_rng(seed)

@@ -73,6 +73,10 @@ def read_road(path: str | Path) -> Road:
         text = p.read_text().splitlines()
     except FileNotFoundError:
         raise RoadError(f'road file {p} does not exist') from None
+    except UnicodeDecodeError as err:
+        raise RoadError(f'{p} is not a driver_sim road file (binary data at byte {err.start}): '
+                        f'a road file is text whose first line is {MAGIC!r}; '
+                        'write one with `driver-sim road`') from None
     if not text or text[0].strip() != MAGIC:
         raise RoadError(f'{p} is not a driver_sim road file: the first line must be {MAGIC!r}')
     header: dict[str, str] = {}
