@@ -26,6 +26,7 @@ from driver_sim.core.nms import nms_lead_state_space
 from driver_sim.core.noise import driver_noise
 from driver_sim.core.preview import preview_offsets
 from driver_sim.core.road import Road
+from driver_sim.core.trial_summary import counted_samples, hold_times_s, rms, trial_figures
 from driver_sim.core.vehicle_dynamics import VehicleIntegrator, initial_state
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
 from driver_sim.errors import ConfigError
@@ -206,6 +207,10 @@ def summarize(result: SimulationResult | FreeSpeedResult, *, vehicle_width_m: fl
               skip_s: float = 0.0) -> dict[str, float]:
     """Unit-named summary figures of a run (degrees only here, for reporting).
 
+    The rule of ``core.trial_summary``: the samples at least `skip_s` after the first count;
+    each holds until the next (the last for no time), so ``duration_s`` is the time they
+    cover and ``buzzer_time_s`` the time of those out of lane.
+
     Parameters
     ----------
     result : SimulationResult or FreeSpeedResult
@@ -220,22 +225,29 @@ def summarize(result: SimulationResult | FreeSpeedResult, *, vehicle_width_m: fl
     dict
         ``rms_steer_deg``, ``p95_steer_deg``, ``rms_lateral_error_m``,
         ``p95_lateral_error_m`` (of |e_y|), ``p95_heading_error_deg``,
-        ``buzzer_time_s``, ``rms_noise_deg``, ``duration_s``, ``distance_m``.
+        ``buzzer_time_s``, ``rms_noise_deg``, ``duration_s``, ``distance_m`` (speed held
+        like the samples).
+
+    Raises
+    ------
+    ConfigError
+        If `skip_s` leaves no sample.
     """
-    keep = result.time_s >= skip_s
-    steer = result.steer_wheel_angle_rad[keep]
+    keep = counted_samples(result.time_s, float(result.time_s[0]), skip_s)
+    t = result.time_s[keep]
     e = result.lateral_error_m[keep]
-    h = result.heading_error_rad[keep]
-    buzz = lane_departure(e, result.lane_width_m[keep], vehicle_width_m)
-    T = result.sample_period_s
+    out = lane_departure(e, result.lane_width_m[keep], vehicle_width_m)
+    fig = trial_figures(t, result.steer_wheel_angle_rad[keep], e,
+                        result.heading_error_rad[keep], out)
+    speed = np.broadcast_to(result.speed_mps, keep.shape)[keep]
     return {
-        'rms_steer_deg': float(np.sqrt(np.mean(steer ** 2)) * DEG_PER_RAD),
-        'p95_steer_deg': float(np.percentile(np.abs(steer), 95) * DEG_PER_RAD),
-        'rms_lateral_error_m': float(np.sqrt(np.mean(e ** 2))),
-        'p95_lateral_error_m': float(np.percentile(np.abs(e), 95)),
-        'p95_heading_error_deg': float(np.percentile(np.abs(h), 95) * DEG_PER_RAD),
-        'buzzer_time_s': float(np.sum(buzz) * T),
-        'rms_noise_deg': float(np.sqrt(np.mean(result.noise_rad[keep] ** 2)) * DEG_PER_RAD),
-        'duration_s': float(np.sum(keep) * T),
-        'distance_m': float(np.sum(np.broadcast_to(result.speed_mps, keep.shape)[keep]) * T),
+        'rms_steer_deg': fig['rms_steer_deg'],
+        'p95_steer_deg': fig['p95_steer_deg'],
+        'rms_lateral_error_m': rms(e),
+        'p95_lateral_error_m': fig['p95_lateral_error_m'],
+        'p95_heading_error_deg': fig['p95_heading_error_deg'],
+        'buzzer_time_s': fig['buzzer_time_s'],
+        'rms_noise_deg': rms(result.noise_rad[keep]) * DEG_PER_RAD,
+        'duration_s': fig['duration_s'],
+        'distance_m': float(np.sum(speed * hold_times_s(t))),
     }

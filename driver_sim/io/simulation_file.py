@@ -22,6 +22,7 @@ from driver_sim.core.free_speed import FreeSpeedResult
 from driver_sim.core.lateral_error import lane_departure, lane_margin_m
 from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.road import Road
+from driver_sim.core.trial_summary import counted_samples
 from driver_sim.io.bag import TOPIC_TYPES, TRIAL_METADATA_KEY, BagWriter, typestore
 from driver_sim.io.params_file import driver_mapping
 
@@ -107,6 +108,7 @@ def write_simulation_bag(result: SimulationResult | FreeSpeedResult, road: Road,
     throttle = ((result.throttle_ratio - result.brake_ratio).tolist() if free
                 else [0.0] * n)     # phi held over the step ending at each state
     out = lane_departure(result.lateral_error_m, result.lane_width_m, vehicle_width_m)
+    warm = ~counted_samples(result.time_s, t0, warmup_s)
     period = result.sample_period_s
     for k, t in enumerate(result.time_s.tolist()):
         steer = float(result.steer_wheel_angle_rad[k])
@@ -139,7 +141,7 @@ def write_simulation_bag(result: SimulationResult | FreeSpeedResult, road: Road,
             heading_error_rad=float(result.heading_error_rad[k]),
             lane_width_m=float(result.lane_width_m[k]), lane_margin_m=float(margin[k]),
             lane_departure=bool(out[k]), p95_lateral_error_m=0.0, p95_heading_error_rad=0.0,
-            buzzer_time_s=0.0, warmup=bool(t - t0 < warmup_s)))
+            buzzer_time_s=0.0, warmup=bool(warm[k])))
     writer.close()
     return Path(path)
 

@@ -11,9 +11,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from driver_sim.core.conventions import DEG_PER_RAD
 from driver_sim.core.lateral_error import lane_departure
 from driver_sim.core.road import Road
+from driver_sim.core.trial_summary import (
+    counted_samples,
+    covered_duration_s,
+    path_error_figures,
+    steer_figures,
+)
 from driver_sim.errors import BagFormatError
 from driver_sim.io.bag import iter_raw, read_bag_metadata, typestore
 
@@ -136,6 +141,11 @@ def load_trial(path: str | Path, *, topics: tuple[str, ...] | None = None) -> Tr
 def trial_summary(data: TrialData, *, vehicle_width_m: float = 2.0) -> dict[str, float]:
     """RMS steer, 95th percentiles and time out of lane after the warm-up (section 5.4.1).
 
+    The rule of ``core.trial_summary``: the samples at least the trial's ``warmup_s`` after
+    its first vehicle state count; each holds until the next (the last for no time). The
+    steer figures and the duration are of the vehicle states (the angle the vehicle was
+    steered with), the path-error figures and the buzzer time of the lateral errors.
+
     Parameters
     ----------
     data : TrialData
@@ -147,27 +157,29 @@ def trial_summary(data: TrialData, *, vehicle_width_m: float = 2.0) -> dict[str,
     -------
     dict
         ``rms_steer_deg``, ``p95_steer_deg``, ``p95_lateral_error_m``,
-        ``p95_heading_error_deg``, ``buzzer_time_s``, ``duration_s``, ``states``,
-        ``mean_speed_mps`` (the trial's speed, or the time-mean one of a free-speed trial).
+        ``p95_heading_error_deg``, ``buzzer_time_s``, ``duration_s`` (after the warm-up),
+        ``states`` (all, warm-up included), ``mean_speed_mps`` (the trial's speed, or the
+        mean one of a free-speed trial).
+
+    Raises
+    ------
+    BagFormatError
+        If the bag lacks vehicle states or lateral errors.
+    ConfigError
+        If no sample is after the warm-up.
     """
     vs = data.stream('vehicle_state')
     le = data.stream('lateral_error')
     t0 = vs['time_s'][0]
     warm = float(data.metadata.get('warmup_s', 0.0))
-    keep_v = vs['time_s'] >= t0 + warm
-    keep_e = le['time_s'] >= t0 + warm
-    steer = vs['steer_wheel_angle_rad'][keep_v]
+    keep_v = counted_samples(vs['time_s'], t0, warm)
+    keep_e = counted_samples(le['time_s'], t0, warm)
     e = le['lateral_error_m'][keep_e]
-    dt = np.diff(le['time_s'][keep_e], append=le['time_s'][keep_e][-1:])
     out = lane_departure(e, le['lane_width_m'][keep_e], vehicle_width_m)
     return {
-        'rms_steer_deg': float(np.sqrt(np.mean(steer ** 2)) * DEG_PER_RAD),
-        'p95_steer_deg': float(np.percentile(np.abs(steer), 95) * DEG_PER_RAD),
-        'p95_lateral_error_m': float(np.percentile(np.abs(e), 95)),
-        'p95_heading_error_deg': float(
-            np.percentile(np.abs(le['heading_error_rad'][keep_e]), 95) * DEG_PER_RAD),
-        'buzzer_time_s': float(np.sum(dt[out])),
-        'duration_s': float(vs['time_s'][-1] - t0),
+        **steer_figures(vs['steer_wheel_angle_rad'][keep_v]),
+        **path_error_figures(le['time_s'][keep_e], e, le['heading_error_rad'][keep_e], out),
+        'duration_s': covered_duration_s(vs['time_s'][keep_v]),
         'states': int(vs['time_s'].size),
         'mean_speed_mps': float(np.mean(vs['speed_mps'][keep_v])),
     }

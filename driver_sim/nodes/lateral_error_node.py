@@ -11,6 +11,7 @@ from __future__ import annotations
 from rclpy.node import Node
 
 from driver_sim.core.lateral_error import IntrinsicLateralError
+from driver_sim.core.trial_summary import RunningTrialSummary, counted_samples
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
     ACK_QOS,
@@ -23,7 +24,6 @@ from driver_sim.nodes.common import (
     stream_qos,
 )
 from driver_sim.sim.trial_readiness import TrialReadiness
-from driver_sim.sim.trial_stats import TrialStats
 from driver_sim_msgs.msg import LateralError, Road, StepAck, TrialEvent, VehicleState
 
 
@@ -48,7 +48,7 @@ class LateralErrorNode(Node):
         self._tracker: IntrinsicLateralError | None = None
         self._last_t: float | None = None
         self._trial = TrialReadiness()
-        self._stats = TrialStats(pct)
+        self._stats = RunningTrialSummary(pct)
         self._counts = {'states': 0, 'departures': 0}
         Diagnostics(self, 'lateral_error_monitor', lambda: (
             0, f'trial {self._road_trial}', {**self._counts,
@@ -80,15 +80,18 @@ class LateralErrorNode(Node):
         if msg.tick == 0 or self._tracker is None:
             self._tracker = IntrinsicLateralError.from_pose(self._road, msg.x_m, msg.y_m)
             self._t0, self._last_t = t, t
+            self._stats.reset()
         dt = t - self._last_t
         self._last_t = t
         sample = self._tracker.update(msg.lateral_velocity_mps, msg.yaw_rad, msg.speed_mps, dt)
         width = self._road.local(sample.s_m)[2]
         margin = (width - self._vehicle_width) / 2.0     # lane_margin_m, section 2.1.6
         out = abs(sample.lateral_error_m) > margin       # lane_departure
-        warm = t - self._t0 < self._trial.value(msg.trial_index, 'warmup_s', 0.0)
+        warm = not counted_samples(t, self._t0,
+                                   self._trial.value(msg.trial_index, 'warmup_s', 0.0))
         if not warm:
-            self._stats.add(sample.lateral_error_m, sample.heading_error_rad, out, dt)
+            self._stats.add(t, sample.lateral_error_m, sample.heading_error_rad, out,
+                            msg.steer_wheel_angle_rad)
         self._counts['states'] += 1
         self._counts['departures'] += out
         self._pub.publish(convert.lateral_error(

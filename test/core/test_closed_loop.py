@@ -166,11 +166,18 @@ def test_summarize_keys_and_units():
     # W = 3.4: margin 0.7 m, exceeded by 0.71 and -0.72 only
     assert_allclose(s['buzzer_time_s'], 2 * 0.05, rtol=1e-12)
     assert_allclose(s['rms_noise_deg'], 2.0, rtol=1e-12)
-    assert_allclose([s['duration_s'], s['distance_m']], [0.4, 8.0], rtol=1e-12)
+    # each sample holds until the next, the last for no time: 8 samples cover 7 T
+    assert_allclose([s['duration_s'], s['distance_m']], [0.35, 7.0], rtol=1e-12)
     skipped = summarize(r, skip_s=0.2)
-    assert_allclose(skipped['duration_s'], 0.2, rtol=1e-12)
+    assert_allclose(skipped['duration_s'], 0.15, rtol=1e-12)
     assert_allclose(skipped['rms_steer_deg'], np.sqrt((0 + 0 + 25 + 25) / 4), rtol=1e-12)
-    assert_allclose(summarize(r, vehicle_width_m=2.8)['buzzer_time_s'], 4 * 0.05, rtol=1e-12)
+    # W_v = 2.8: margin 0.3 m, exceeded at samples 1, 2, 3 and 7; the last holds for no time
+    assert_allclose(summarize(r, vehicle_width_m=2.8)['buzzer_time_s'], 3 * 0.05, rtol=1e-12)
+
+
+def test_summarize_leaves_nothing_to_summarize_with_a_clear_error():
+    with pytest.raises(ConfigError, match='no sample counts.*warm-up'):
+        summarize(_synthetic_result(), skip_s=1.0)
 
 
 def test_simulation_starts_on_the_spine_at_start_s():
