@@ -11,15 +11,18 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+from numpy.testing import assert_allclose
 from ros_helpers import PARAMS, new_domain_id
 
 from driver_sim.core.closed_loop import simulate_closed_loop
+from driver_sim.core.lateral_error import lane_departure
+from driver_sim.core.trial_summary import abs_percentile, counted_samples
 from driver_sim.errors import DriverSimError
 from driver_sim.experiment.runner import ExperimentRunner
 from driver_sim.experiment.session import load_session
 from driver_sim.io.params_file import params_for, virtual_driver_from_mapping
 from driver_sim.io.road_spec import build_road
-from driver_sim.io.trial_data import load_trial
+from driver_sim.io.trial_data import load_trial, trial_summary
 
 pytestmark = pytest.mark.ros
 
@@ -87,6 +90,48 @@ def test_bags_decode_with_an_independent_reader_and_no_type_registration(graph_r
     own = load_trial(bag).message_counts
     assert counts == {t: n for t, n in own.items() if n}
     assert counts['vehicle_state'] == counts['lateral_error'] > 1000
+
+
+def _live_figures(bag: Path) -> np.ndarray:
+    """Rows (t, e_y, heading error, departure, warm-up, p95 e_y, p95 heading, buzzer time) of
+    the monitor's lateral errors, decoded by mcap_ros2 from the bag's own schemas."""
+    rows = []
+    with next(bag.glob('*.mcap')).open('rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _s, _c, _m, msg in reader.iter_decoded_messages(topics=['lateral_error']):
+            rows.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
+                         msg.lateral_error_m, msg.heading_error_rad, msg.lane_departure,
+                         msg.warmup, msg.p95_lateral_error_m, msg.p95_heading_error_rad,
+                         msg.buzzer_time_s))
+    out = np.array(rows, dtype=float)
+    return out[np.argsort(out[:, 0], kind='stable')]
+
+
+def test_the_monitors_live_figures_follow_the_one_trial_summary(graph_run):
+    """The monitor's warm-up flags, running buzzer time and p95 (refreshed every 250 samples)
+    are core.trial_summary's of the samples so far, and its last buzzer time is the bag
+    summary's."""
+    _, outcomes = graph_run
+    for o in outcomes:
+        data = load_trial(o.bag_path)
+        live = _live_figures(o.bag_path)
+        t = live[:, 0]
+        keep = counted_samples(t, data.stream('vehicle_state')['time_s'][0],
+                               data.metadata['warmup_s'])
+        assert live[:, 4].astype(bool).tolist() == (~keep).tolist()
+        assert 250 < np.count_nonzero(keep) < t.size
+        tk, e, h, out = t[keep], live[keep, 1], live[keep, 2], live[keep, 3].astype(bool)
+        assert out.tolist() == lane_departure(
+            e, data.stream('lateral_error')['lane_width_m'][keep], 2.0).tolist()
+        # time out of lane so far: each sample held until the next one arrived
+        so_far = np.concatenate(([0.0], np.cumsum(np.diff(tk) * out[:-1])))
+        assert_allclose(live[keep, 7], so_far, rtol=1e-9, atol=1e-12)
+        for m in range(250, tk.size + 1, 250):
+            assert live[keep, 5][m - 1] == pytest.approx(abs_percentile(e[:m]), rel=1e-12)
+            assert live[keep, 6][m - 1] == pytest.approx(abs_percentile(h[:m]), rel=1e-12)
+        summary = trial_summary(data, vehicle_width_m=2.0)
+        assert live[-1, 7] == pytest.approx(summary['buzzer_time_s'], rel=1e-9, abs=1e-12)
+        assert summary['duration_s'] == pytest.approx(tk[-1] - tk[0], rel=1e-12)
 
 
 def test_full_rate_lock_step_records_every_tick(tmp_path):
