@@ -121,8 +121,19 @@ def covered_duration_s(time_s: npt.ArrayLike) -> float:
 
 
 def rms(x: npt.ArrayLike) -> float:
-    """Root mean square of the samples `x` (each weighted alike); nonempty."""
-    v = _nonempty(x, 'rms')
+    """Root mean square of the samples `x`, each weighted alike.
+
+    Parameters
+    ----------
+    x : (n,) array_like
+        Samples; nonempty.
+
+    Returns
+    -------
+    float
+        ``sqrt(mean(x^2))``, in the unit of `x`.
+    """
+    v = _nonempty(x, 'an RMS')
     return float(np.sqrt(np.mean(v ** 2)))
 
 
