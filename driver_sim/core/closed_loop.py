@@ -1,14 +1,14 @@
 # SPDX-License-Identifier: Apache-2.0
 """Closed-loop driver-vehicle simulation on a road, Odhams (2006) section 3.4.1, Fig. 4.19.
 
-Each sample k at ``t = k T``: the preview algorithm (section 3.4.2) gives y_p from the
-vehicle's pose, the driver (``lqr_driver``) gives the steering-wheel angle, and the
-vehicle (``vehicle_dynamics``, exact ZOH + eq. 3.27) is advanced over T with that
-angle held, in ``substeps`` equal steps. NMS models either run their NMS inside the driver
-and hand the vehicle held samples (``nms_coupling='held'``, what the ROS graph does) or
-leave it to the plant so the vehicle sees the continuous NMS output (``'continuous'``,
-eq. 3.37, the thesis's simulation). Lateral and heading errors are the exact
-perpendicular ones (Appendix C generalised).
+Each sample k at ``t = k T``: the driver's step (``driver_step.DriverStepper``: the
+preview of section 3.4.2 from the vehicle's pose, then ``lqr_driver``) gives the
+steering-wheel angle and its rate, and the vehicle (``vehicle_dynamics``, exact ZOH +
+eq. 3.27) is advanced over T with that angle held, in ``substeps`` equal steps. NMS models
+either run their NMS inside the driver and hand the vehicle held samples
+(``nms_coupling='held'``, what the ROS graph does) or leave it to the plant so the vehicle
+sees the continuous NMS output (``'continuous'``, eq. 3.37, the thesis's simulation).
+Lateral and heading errors are the exact perpendicular ones (Appendix C generalised).
 """
 
 from __future__ import annotations
@@ -20,11 +20,11 @@ import numpy as np
 import numpy.typing as npt
 
 from driver_sim.core.conventions import DEG_PER_RAD
+from driver_sim.core.driver_step import DriverStepper
 from driver_sim.core.lateral_error import exact_trajectory_errors, lane_departure
-from driver_sim.core.lqr_driver import LqrPreviewDriver, VirtualDriverParams
+from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.nms import nms_lead_state_space
 from driver_sim.core.noise import driver_noise
-from driver_sim.core.preview import preview_offsets
 from driver_sim.core.road import Road
 from driver_sim.core.vehicle_dynamics import VehicleIntegrator, initial_state
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
@@ -57,11 +57,14 @@ class SimulationResult:
     steer_wheel_angle_rad : (n,) ndarray
         delta (delta_out for NMS models) at each sample.
     steer_wheel_rate_radps : (n,) ndarray
-        d delta / dt (central differences; one-sided at the ends).
+        d delta / dt, the causal backward difference of ``driver_step.steer_rate_radps``
+        (delta(-1) = 0), as the virtual driver node publishes it.
     lqr_output_rad, nms_input_rad, noise_rad : (n,) ndarray
         Controller output u, NMS input delta_nms and noise eta.
     preview_offsets_m : (n, n_p + 1) ndarray
         y_p seen at each sample.
+    s_p0_m : (n,) ndarray
+        S_p0, where the road crossed the vehicle's lateral axis (eq. 3.29) [m].
     s_m, lateral_error_m, heading_error_rad : (n,) ndarray
         Exact perpendicular foot, e_y and heading error.
     lane_width_m : (n,) ndarray
@@ -85,6 +88,7 @@ class SimulationResult:
     nms_input_rad: FloatArray
     noise_rad: FloatArray
     preview_offsets_m: FloatArray
+    s_p0_m: FloatArray
     s_m: FloatArray
     lateral_error_m: FloatArray
     heading_error_rad: FloatArray
@@ -155,8 +159,9 @@ def simulate_closed_loop(road: Road, params: VirtualDriverParams, *, speed_mps: 
     in_plant = dp.has_nms and nms_coupling == 'continuous'
     noise = driver_noise(n, params.noise, T, rng, scale=noise_scale)
     it = iter(noise)
-    driver = LqrPreviewDriver(params, speed_mps, vehicle, noise_source=lambda: next(it),
-                              nms_in_plant=in_plant)
+    driver = DriverStepper(params, road, vehicle=vehicle, speed_mps=speed_mps,
+                           noise_source=lambda: next(it), nms_in_plant=in_plant,
+                           s_hint_m=start_s_m)
     nms_filter = None
     if in_plant:
         A, B, C, D = nms_lead_state_space(dp.nms)
@@ -171,33 +176,28 @@ def simulate_closed_loop(road: Road, params: VirtualDriverParams, *, speed_mps: 
     cols = np.empty((n, 5))
     sat = np.zeros(n, dtype=bool)
     previews = np.empty((n, n_p + 1))
-    s_hint = start_s_m
+    s_p0 = np.empty(n)
     for k in range(n):
-        pv = preview_offsets(road, state[0], state[1], state[2], speed_mps=speed_mps,
-                             sample_period_s=T, preview_points=n_p, s_hint_m=s_hint)
-        s_hint = pv.s_p0_m + speed_mps * T
-        step = driver.steer(state[3], state[4], pv.offsets_m,
-                            nms_state=state[6:8] if in_plant else None)
+        step = driver.step(k * T, state, nms_state=state[6:8] if in_plant else None)
         rows[k] = state[:6]
-        cols[k] = (step.steer_wheel_angle_rad, step.lqr_output_rad, step.nms_input_rad,
-                   step.noise_rad, 0.0)
+        cols[k] = (step.steer_wheel_angle_rad, step.steer_wheel_rate_radps,
+                   step.lqr_output_rad, step.nms_input_rad, step.noise_rad)
         sat[k] = step.saturated
-        previews[k] = pv.offsets_m
+        previews[k] = step.preview_offsets_m
+        s_p0[k] = step.s_p0_m
         for _ in range(substeps):
             state = plant.step(state, step.held_input_rad, steer_offset=step.steer_offset_rad)
         if not np.all(np.isfinite(state)):
             raise ConfigError(f'the simulation diverged at t={k * T:.2f} s (non-finite '
                               'state); the closed loop is unstable')
     err = exact_trajectory_errors(road, rows[:, 0], rows[:, 1], rows[:, 2], s_start_m=start_s_m)
-    steer = cols[:, 0]
     return SimulationResult(
         time_s=np.asarray(T * np.arange(n), dtype=np.float64),
         x_m=rows[:, 0], y_m=rows[:, 1], yaw_rad=rows[:, 2],
         lateral_velocity_mps=rows[:, 3], yaw_rate_radps=rows[:, 4], speed_mps=float(speed_mps),
-        steer_wheel_angle_rad=steer,
-        steer_wheel_rate_radps=np.gradient(steer, T) if n > 1 else np.zeros(n),
-        lqr_output_rad=cols[:, 1], nms_input_rad=cols[:, 2], noise_rad=cols[:, 3],
-        preview_offsets_m=previews, s_m=err.s_m, lateral_error_m=err.lateral_error_m,
+        steer_wheel_angle_rad=cols[:, 0], steer_wheel_rate_radps=cols[:, 1],
+        lqr_output_rad=cols[:, 2], nms_input_rad=cols[:, 3], noise_rad=cols[:, 4],
+        preview_offsets_m=previews, s_p0_m=s_p0, s_m=err.s_m, lateral_error_m=err.lateral_error_m,
         heading_error_rad=err.heading_error_rad, lane_width_m=err.lane_width_m,
         sample_period_s=T, saturated=sat)
 

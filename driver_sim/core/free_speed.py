@@ -3,11 +3,11 @@
 
 As `closed_loop.simulate_closed_loop`, but the speed is the vehicle's own (eq. B.1 with the
 pedals of `speed_control.FreeSpeedDriver`), the steering gains are scheduled on speed, and
-the preview spacing is ``U_d T`` for the design speed U_d. Each sample k at ``t = k T``: the
-preview (section 3.4.2) and the vehicle's states give the steer, the position along the
-road gives the pedals, and the nonlinear vehicle (RK4, `vehicle_dynamics`) is advanced over
-T with both held. The run ends at the end of the road (as the graph's free-speed trials do)
-or after `max_duration_s`.
+the preview spacing is ``U_d T`` for the design speed U_d. Each sample k at ``t = k T`` is
+one step of ``driver_step.DriverStepper`` (the preview of section 3.4.2 and the vehicle's
+states give the steer, the position along the road the pedals), and the nonlinear vehicle
+(RK4, `vehicle_dynamics`) is advanced over T with both held. The run ends at the end of
+the road (as the graph's free-speed trials do) or after `max_duration_s`.
 """
 
 from __future__ import annotations
@@ -17,11 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from driver_sim.core.driver_step import DriverStepper
 from driver_sim.core.lateral_error import exact_trajectory_errors
 from driver_sim.core.lqr_driver import VirtualDriverParams
-from driver_sim.core.preview import preview_offsets
 from driver_sim.core.road import Road
-from driver_sim.core.speed_control import FreeSpeedDriver, SpeedChoiceParams
+from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.vehicle_dynamics import VehicleIntegrator, initial_state
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
 from driver_sim.errors import ConfigError
@@ -69,11 +69,13 @@ class FreeSpeedResult:
     steer_wheel_angle_rad : (n,) ndarray
         delta.
     steer_wheel_rate_radps : (n,) ndarray
-        d delta / dt (central differences).
+        d delta / dt, the causal backward difference (as `SimulationResult`).
     lqr_output_rad, nms_input_rad, noise_rad : (n,) ndarray
         Controller output u, delayed output and noise eta (as `SimulationResult`).
     preview_offsets_m : (n, n_p + 1) ndarray
         y_p seen at each sample (spaced ``U_d T``).
+    s_p0_m : (n,) ndarray
+        S_p0, where the road crossed the vehicle's lateral axis (eq. 3.29) [m].
     saturated : (n,) ndarray of bool
         Samples where the wheel angle hit its limit.
     throttle_ratio, brake_ratio : (n,) ndarray
@@ -101,6 +103,7 @@ class FreeSpeedResult:
     nms_input_rad: FloatArray
     noise_rad: FloatArray
     preview_offsets_m: FloatArray
+    s_p0_m: FloatArray
     saturated: npt.NDArray[np.bool_]
     throttle_ratio: FloatArray
     brake_ratio: FloatArray
@@ -159,31 +162,27 @@ def simulate_free_speed(road: Road, params: VirtualDriverParams,
                     ('max_duration_s', max_duration_s)):
         if not (np.isfinite(v) and v > 0.0):
             raise ConfigError(f'{name} must be > 0, got {v!r}')
-    dp = params.driver
-    T, n_p = dp.sample_period_s, dp.preview_points
-    driver = FreeSpeedDriver(params, speed_choice, road, vehicle, rng=rng)
+    T = params.driver.sample_period_s
+    s0 = float(road.s_m[0])
+    driver = DriverStepper(params, road, vehicle=vehicle, speed_choice=speed_choice, rng=rng,
+                           s_hint_m=s0)
     plant = VehicleIntegrator(vehicle, T / substeps)
-    x0, y0 = road.position_at(road.s_m[0])
+    x0, y0 = road.position_at(s0)
     state = initial_state(speed_mps=initial_speed_mps, x_m=float(x0), y_m=float(y0),
-                          yaw_rad=float(road.heading_at(road.s_m[0])))
+                          yaw_rad=float(road.heading_at(s0)))
     n_max = int(np.ceil(max_duration_s / T))
     rows, cols, previews, sat = [], [], [], []
-    s_hint = float(road.s_m[0])
     for k in range(n_max):
-        u = float(state[5])
-        u_d = driver.schedule(u)
-        pv = preview_offsets(road, state[0], state[1], state[2], speed_mps=u_d,
-                             sample_period_s=T, preview_points=n_p, s_hint_m=s_hint)
-        if road_end_reached(road, pv.s_p0_m):
+        step = driver.step(k * T, state)
+        if road_end_reached(road, step.s_p0_m):
             break
-        s_hint = pv.s_p0_m + u * T
-        step = driver.steer(state[3], state[4], pv.offsets_m)
-        throttle, brake = driver.pedals(u, pv.s_p0_m)
+        assert step.pedals is not None and step.target_speed_mps is not None
+        throttle, brake = step.pedals
         rows.append(state[:6].copy())
-        cols.append((step.steer_wheel_angle_rad, throttle, brake, u_d,
-                     driver.profile.target_at(pv.s_p0_m), step.lqr_output_rad,
-                     step.nms_input_rad, step.noise_rad))
-        previews.append(pv.offsets_m)
+        cols.append((step.steer_wheel_angle_rad, throttle, brake, step.design_speed_mps,
+                     step.target_speed_mps, step.lqr_output_rad, step.nms_input_rad,
+                     step.noise_rad, step.steer_wheel_rate_radps, step.s_p0_m))
+        previews.append(step.preview_offsets_m)
         sat.append(step.saturated)
         for _ in range(substeps):
             state = plant.step(state, step.held_input_rad, throttle - brake)
@@ -193,14 +192,14 @@ def simulate_free_speed(road: Road, params: VirtualDriverParams,
     if not rows:
         raise ConfigError('the road ends before the first sample; use a longer road')
     r, c = np.array(rows), np.array(cols)
-    err = exact_trajectory_errors(road, r[:, 0], r[:, 1], r[:, 2], s_start_m=float(road.s_m[0]))
+    err = exact_trajectory_errors(road, r[:, 0], r[:, 1], r[:, 2], s_start_m=s0)
     return FreeSpeedResult(
         time_s=np.asarray(T * np.arange(r.shape[0]), dtype=np.float64),
         x_m=r[:, 0], y_m=r[:, 1], yaw_rad=r[:, 2], lateral_velocity_mps=r[:, 3],
         yaw_rate_radps=r[:, 4], speed_mps=r[:, 5], steer_wheel_angle_rad=c[:, 0],
-        steer_wheel_rate_radps=np.gradient(c[:, 0], T) if len(rows) > 1 else 0.0 * c[:, 0],
+        steer_wheel_rate_radps=c[:, 8],
         lqr_output_rad=c[:, 5], nms_input_rad=c[:, 6], noise_rad=c[:, 7],
-        preview_offsets_m=np.array(previews), saturated=np.array(sat, dtype=bool),
+        preview_offsets_m=np.array(previews), s_p0_m=c[:, 9], saturated=np.array(sat, dtype=bool),
         throttle_ratio=c[:, 1], brake_ratio=c[:, 2], design_speed_mps=c[:, 3],
         target_speed_mps=c[:, 4], s_m=err.s_m, lateral_error_m=err.lateral_error_m,
         heading_error_rad=err.heading_error_rad, lane_width_m=err.lane_width_m,

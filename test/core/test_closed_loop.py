@@ -106,7 +106,9 @@ def test_result_shapes_and_consistency():
     assert_allclose(r.time_s, 0.05 * np.arange(n), rtol=1e-15)
     assert (r.x_m[0], r.y_m[0], r.yaw_rad[0]) == (0.0, 0.0, 0.0)
     assert r.speed_mps == 20.0 and r.sample_period_s == 0.05
-    assert_allclose(r.steer_wheel_rate_radps, np.gradient(r.steer_wheel_angle_rad, 0.05))
+    # the causal backward difference from a centred wheel, as the graph's driver publishes
+    steer = r.steer_wheel_angle_rad
+    assert_allclose(r.steer_wheel_rate_radps, np.diff(steer, prepend=0.0) / 0.05, rtol=1e-15)
     # noise-free G_I: the wheel angle is the controller output
     assert_allclose(r.steer_wheel_angle_rad, r.lqr_output_rad, rtol=0)
     # the vehicle moves 1 m per sample along the road
@@ -145,8 +147,8 @@ def _synthetic_result() -> SimulationResult:
         time_s=0.05 * np.arange(n), x_m=z, y_m=z, yaw_rad=z, lateral_velocity_mps=z,
         yaw_rate_radps=z, speed_mps=20.0, steer_wheel_angle_rad=steer,
         steer_wheel_rate_radps=z, lqr_output_rad=steer, nms_input_rad=steer,
-        noise_rad=np.deg2rad(np.full(n, 2.0)), preview_offsets_m=np.zeros((n, 3)), s_m=z,
-        lateral_error_m=e, heading_error_rad=np.deg2rad(np.linspace(-3.0, 4.0, n)),
+        noise_rad=np.deg2rad(np.full(n, 2.0)), preview_offsets_m=np.zeros((n, 3)), s_p0_m=z,
+        s_m=z, lateral_error_m=e, heading_error_rad=np.deg2rad(np.linspace(-3.0, 4.0, n)),
         lane_width_m=np.full(n, 3.4), sample_period_s=0.05, saturated=np.zeros(n, bool))
 
 
