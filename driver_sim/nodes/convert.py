@@ -13,8 +13,8 @@ from nav_msgs.msg import Path
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from driver_sim.core.driver_step import DriverSample
 from driver_sim.core.lateral_error import LateralErrorSample
-from driver_sim.core.lqr_driver import DriverStep
 from driver_sim.core.road import Road
 from driver_sim_msgs.msg import (
     DriverInternals,
@@ -211,21 +211,20 @@ def lateral_error(sample: LateralErrorSample, *, stamp_msg: Time, width_m: float
     return msg
 
 
-def driver_internals(step: DriverStep, *, stamp_msg: Time, model: str, speed_mps: float,
-                     spacing_m: float, s_p0_m: float, offsets_m: np.ndarray) -> DriverInternals:
+def driver_internals(sample: DriverSample, *, stamp_msg: Time, model: str) -> DriverInternals:
     """DriverInternals of one driver sample."""
     msg = DriverInternals()
     msg.header.stamp = stamp_msg
     msg.model = model
-    msg.design_speed_mps = float(speed_mps)
-    msg.preview_spacing_m = float(spacing_m)
-    msg.s_p0_m = float(s_p0_m)
-    msg.preview_offsets_m = offsets_m.tolist()
-    msg.lqr_output_rad = float(step.lqr_output_rad)
-    msg.nms_input_rad = float(step.nms_input_rad)
-    msg.noise_rad = float(step.noise_rad)
-    msg.steer_wheel_angle_rad = float(step.steer_wheel_angle_rad)
-    msg.saturated = bool(step.saturated)
+    msg.design_speed_mps = float(sample.design_speed_mps)
+    msg.preview_spacing_m = float(sample.preview_spacing_m)
+    msg.s_p0_m = float(sample.s_p0_m)
+    msg.preview_offsets_m = sample.preview_offsets_m.tolist()
+    msg.lqr_output_rad = float(sample.lqr_output_rad)
+    msg.nms_input_rad = float(sample.nms_input_rad)
+    msg.noise_rad = float(sample.noise_rad)
+    msg.steer_wheel_angle_rad = float(sample.steer_wheel_angle_rad)
+    msg.saturated = bool(sample.saturated)
     return msg
 
 

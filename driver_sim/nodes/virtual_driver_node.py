@@ -8,7 +8,8 @@ it answers), ``driver_internals`` (preview offsets used, noise sample, LQR outpu
 (ready per trial), ``/diagnostics``. It sees only what a human sees: the road and the
 vehicle's motion; it computes its preview itself (section 3.4.2). In a free-speed trial
 (speed 0) with speed choice it also drives the pedals and designs its steering for the
-speed it is doing (`core.speed_control.FreeSpeedDriver`).
+speed it is doing (`core.speed_control.FreeSpeedDriver`). Each state is one call of
+`core.driver_step.DriverStepper.step` (the same step as the offline simulations).
 """
 
 from __future__ import annotations
@@ -16,8 +17,7 @@ from __future__ import annotations
 import numpy as np
 from rclpy.node import Node
 
-from driver_sim.core.lqr_driver import LqrPreviewDriver
-from driver_sim.core.preview import preview_offsets
+from driver_sim.core.driver_step import DriverStepper
 from driver_sim.core.speed_control import FreeSpeedDriver
 from driver_sim.io.params_file import DRIVER_KEYS, virtual_driver_from_mapping
 from driver_sim.nodes import convert
@@ -53,7 +53,7 @@ _DEFAULTS = {'model': 'G_I', 'q_y': 0.14, 'q_theta': 19.4, 'preview_time_s': 4.0
 
 
 class VirtualDriverNode(Node):
-    """Wire sampled vehicle states through an LqrPreviewDriver."""
+    """Wire sampled vehicle states through a DriverStepper."""
 
     def __init__(self) -> None:
         super().__init__('virtual_driver')
@@ -75,10 +75,8 @@ class VirtualDriverNode(Node):
         self.create_subscription(TrialEvent, 'trial', self._on_trial, LATCHED_QOS)
         self.create_subscription(VehicleState, 'vehicle_state_sampled', self._on_state, qos)
         self._road, self._trial = None, TrialReadiness()
-        self._driver: LqrPreviewDriver | FreeSpeedDriver | None = None
+        self._driver: DriverStepper | None = None   # one per trial: hint, delay, noise
         self._speed = 0.0
-        self._s_hint: float | None = None
-        self._last_steer = 0.0
         self._counts = {'samples': 0, 'saturated': 0}
         Diagnostics(self, 'virtual_driver', lambda: (
             0, f'{self._params.driver.model} at {self._speed:g} m/s', dict(self._counts)))
@@ -91,7 +89,6 @@ class VirtualDriverNode(Node):
     def _on_road(self, msg: Road) -> None:
         self._road = convert.road_from_msg(msg)
         self._driver = None   # built at the first state: the speed is known then
-        self._s_hint = None
         if self._trial.on_road(msg.trial_index):
             self._ready()
 
@@ -105,54 +102,42 @@ class VirtualDriverNode(Node):
         vehicle it may start."""
         if self._speed_choice is not None and self._trial_speed <= 0.0:
             self._driver = self._build(0.0)       # free speed: design every band now
-            self._last_steer = 0.0
         self._ack.publish(convert.ack(node_name=self.get_name(), trial_index=self._trial.index,
                                       tick=0, status='ready', t_s=0.0))
 
-    def _build(self, speed: float) -> LqrPreviewDriver | FreeSpeedDriver:
-        # one noise stream per trial, reproducible from the seed
-        rng = np.random.default_rng([self._seed, self._trial.index])
+    def _build(self, speed: float) -> DriverStepper:
+        free = self._speed_choice is not None and self._trial_speed <= 0.0
+        stepper = DriverStepper(   # one noise stream per trial, reproducible from the seed
+            self._params, self._road, vehicle=self._vehicle, speed_mps=None if free else speed,
+            speed_choice=self._speed_choice if free else None,
+            rng=np.random.default_rng([self._seed, self._trial.index]))
         self._speed = speed
-        if self._speed_choice is not None and self._trial_speed <= 0.0:
-            drv = FreeSpeedDriver(self._params, self._speed_choice, self._road,
-                                  self._vehicle, rng=rng)
-            self.get_logger().info(f'{self._params.driver.model} choosing its speed, at most '
-                                   f'{drv.stable_speed_mps:g} m/s (steering stability)')
-            return drv
-        self.get_logger().info(f'{self._params.driver.model} designed for {speed:g} m/s')
-        return LqrPreviewDriver(self._params, speed, self._vehicle, rng=rng)
+        model = self._params.driver.model
+        if isinstance(stepper.driver, FreeSpeedDriver):
+            self.get_logger().info(f'{model} choosing its speed, at most '
+                                   f'{stepper.driver.stable_speed_mps:g} m/s (steering stability)')
+        else:
+            self.get_logger().info(f'{model} designed for {speed:g} m/s')
+        return stepper
 
     def _on_state(self, msg: VehicleState) -> None:
         if self._road is None or msg.trial_index != self._trial.index or msg.trial_done:
             return
         if self._driver is None:
-            speed = self._design_speed or self._trial_speed or msg.speed_mps
-            self._driver = self._build(speed)
-            self._last_steer = 0.0
-        free = isinstance(self._driver, FreeSpeedDriver)
-        if free:
-            self._speed = self._driver.schedule(msg.speed_mps)
-        period = self._params.driver.sample_period_s
-        pv = preview_offsets(self._road, msg.x_m, msg.y_m, msg.yaw_rad, speed_mps=self._speed,
-                             sample_period_s=period,
-                             preview_points=self._params.driver.preview_points,
-                             s_hint_m=self._s_hint)
-        self._s_hint = pv.s_p0_m + msg.speed_mps * period
-        step = self._driver.steer(msg.lateral_velocity_mps, msg.yaw_rate_radps, pv.offsets_m)
-        if free:   # pedals first: in lock-step the vehicle waits for both
-            throttle, brake = self._driver.pedals(msg.speed_mps, pv.s_p0_m)
-            self._pub_pedals.publish(convert.pedals(throttle, brake, stamp_msg=msg.header.stamp))
-        rate = (step.steer_wheel_angle_rad - self._last_steer) / period
-        self._last_steer = step.steer_wheel_angle_rad
-        self._pub.publish(convert.steer_command(step.steer_wheel_angle_rad, rate,
+            self._driver = self._build(self._design_speed or self._trial_speed or msg.speed_mps)
+        out = self._driver.step(convert.seconds(msg.header.stamp),
+                                convert.vehicle_state_array(msg))
+        self._speed = out.design_speed_mps
+        if out.pedals is not None:   # pedals first: in lock-step the vehicle waits for both
+            self._pub_pedals.publish(convert.pedals(*out.pedals, stamp_msg=msg.header.stamp))
+        self._pub.publish(convert.steer_command(out.steer_wheel_angle_rad,
+                                                out.steer_wheel_rate_radps,
                                                 source=SteerCommand.SOURCE_VIRTUAL,
                                                 stamp_msg=msg.header.stamp))
-        self._pub_int.publish(convert.driver_internals(
-            step, stamp_msg=msg.header.stamp, model=self._params.driver.model,
-            speed_mps=self._speed, spacing_m=self._speed * period, s_p0_m=pv.s_p0_m,
-            offsets_m=pv.offsets_m))
+        self._pub_int.publish(convert.driver_internals(out, stamp_msg=msg.header.stamp,
+                                                       model=self._params.driver.model))
         self._counts['samples'] += 1
-        self._counts['saturated'] += step.saturated
+        self._counts['saturated'] += out.saturated
 
 
 def main(args: list[str] | None = None) -> None:
