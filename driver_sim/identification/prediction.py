@@ -14,8 +14,9 @@ delta'(t). The NMS states ``delta, delta_dot`` fed back by G_VI-G_VIII come from
 ``nms_states='measured'`` uses the measured wheel angle and its rate (section 5.1.3,
 what the thesis did with real drivers), ``'true'`` the driver's internal NMS states that
 only a simulation knows (``IdentificationData.nms_states``; the chapter-4 validation).
-With ``'measured'`` the rate is the data's ``steer_wheel_rate_radps``; a central
-difference there uses delta(k+1), which stays strictly before t only for N_tau >= 2.
+With ``'measured'`` the rate is the data's ``steer_wheel_rate_radps``, the backward
+difference ``(delta(k) - delta(k-1)) / T`` of ``core.driver_step.steer_rate_radps``: only
+steer up to k enters it, as it would for an online driver.
 
 ``N(q)`` is run over the prediction window from the NMS state at its first sample (the
 ``'true'`` states, or ``[delta, d delta/dt]`` measured), so the noise-free prediction with

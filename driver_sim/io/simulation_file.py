@@ -128,7 +128,7 @@ def write_simulation_bag(result: SimulationResult | FreeSpeedResult, road: Road,
             steer_wheel_rate_radps=float(result.steer_wheel_rate_radps[k]), stale=False))
         write('driver_internals', t, types[TOPIC_TYPES['driver_internals']](
             header=header(t), model=driver.driver.model, design_speed_mps=float(design[k]),
-            preview_spacing_m=float(design[k]) * period, s_p0_m=float(result.s_m[k]),
+            preview_spacing_m=float(design[k]) * period, s_p0_m=float(result.s_p0_m[k]),
             preview_offsets_m=result.preview_offsets_m[k].copy(),
             lqr_output_rad=float(result.lqr_output_rad[k]),
             nms_input_rad=float(result.nms_input_rad[k]), noise_rad=float(result.noise_rad[k]),

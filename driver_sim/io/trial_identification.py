@@ -9,8 +9,9 @@
    has a sample at every ``t_k`` (a virtual driver's commands, the states at its instants)
    those samples are used as they are.
 3. The steering-wheel angle is the accepted source's ``steer_cmd`` (the human wheel or the
-   virtual driver), falling back to the angle the vehicle applied; its rate is the central
-   difference at T.
+   virtual driver), falling back to the angle the vehicle applied; its rate is the causal
+   backward difference at T (``core.driver_step.steer_rate_radps``), as the virtual driver
+   and the simulations give it.
 4. The preview offsets a driver would have seen are computed from the recorded pose and the
    recorded road with the core's preview algorithm (section 3.4.2): a human publishes none.
 """
@@ -23,6 +24,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import signal
 
+from driver_sim.core.driver_step import steer_rate_radps
 from driver_sim.core.preview import preview_offsets
 from driver_sim.errors import BagFormatError, ConfigError
 from driver_sim.identification.data import IdentificationData
@@ -131,10 +133,16 @@ def identification_data_from_trial(trial: TrialData, *, sample_period_s: float =
     y = np.interp(tk, t, vs['y_m'])
     yaw = np.interp(tk, t, np.unwrap(vs['yaw_rad']))
     if cmd is not None and cmd[0][0] <= tk[0] + 1e-6:
-        steer = resample_at(cmd[0], cmd[1], tk, sample_period_s=period)
+        src_t, src = cmd
     else:   # no usable command stream: the angle the vehicle applied
-        steer = resample_at(t, vs['steer_wheel_angle_rad'].astype(float), tk,
-                            sample_period_s=period)
+        src_t, src = t, vs['steer_wheel_angle_rad'].astype(float)
+    # the rate is the driver's backward difference: it needs the instant before t_0 + skip
+    # (none at the very start: the wheel is centred before the first instant)
+    prev = tk[0] - period >= src_t[0] - 1e-6
+    tq = np.concatenate(([tk[0] - period], tk)) if prev else tk
+    steer_q = resample_at(src_t, src, tq, sample_period_s=period)
+    steer = steer_q[1:] if prev else steer_q
+    rate = steer_rate_radps(steer, period, initial_rad=float(steer_q[0]) if prev else 0.0)
     n_p = int(round(preview_time_s / period))
     offsets = np.empty((tk.size, n_p + 1))
     hint = None
@@ -146,7 +154,7 @@ def identification_data_from_trial(trial: TrialData, *, sample_period_s: float =
         hint = pv.s_p0_m + speed * period
     meta.update(bag_path=str(trial.path), skip_s=skip, t0_s=float(tk[0]))
     return IdentificationData(
-        steer_wheel_angle_rad=steer, steer_wheel_rate_radps=np.gradient(steer, period),
+        steer_wheel_angle_rad=steer, steer_wheel_rate_radps=rate,
         lateral_velocity_mps=states['lateral_velocity_mps'],
         yaw_rate_radps=states['yaw_rate_radps'], preview_offsets_m=offsets,
         speed_mps=speed, sample_period_s=period, metadata=meta)

@@ -63,6 +63,8 @@ def test_a_simulated_bag_gives_the_same_data_as_the_simulation(tmp_path):
     direct = from_simulation(sim, skip_s=10.0)
     assert from_bag.n_samples == direct.n_samples
     assert_allclose(from_bag.steer_wheel_angle_rad, direct.steer_wheel_angle_rad, atol=1e-12)
+    # one rate rule (the driver's backward difference), also across the warm-up cut
+    assert_allclose(from_bag.steer_wheel_rate_radps, direct.steer_wheel_rate_radps, atol=1e-9)
     assert_allclose(from_bag.yaw_rate_radps, direct.yaw_rate_radps, atol=1e-12)
     assert_allclose(from_bag.preview_offsets_m, direct.preview_offsets_m, atol=1e-9)
     assert from_bag.metadata['driver']['truth']['q_theta'] == 5.0
