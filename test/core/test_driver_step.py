@@ -176,3 +176,5 @@ def test_bad_states_are_refused_with_the_layout():
         stepper.step(0.0, [0.0, 0.0, 0.0])
     with pytest.raises(ConfigError, match='time_s must be finite'):
         stepper.step(float('nan'), initial_state(speed_mps=20.0))
+    with pytest.raises(ConfigError, match='driver inputs must be finite'):
+        stepper.step(0.0, [float('nan'), 0.0, 0.0, 0.0, 0.0, 20.0])
