@@ -117,7 +117,7 @@ def test_the_monitors_live_figures_follow_the_one_trial_summary(graph_run):
         live = _live_figures(o.bag_path)
         t = live[:, 0]
         keep = counted_samples(t, data.stream('vehicle_state')['time_s'][0],
-                               data.metadata['warmup_s'])
+                               data.metadata.warmup_s)
         assert live[:, 4].astype(bool).tolist() == (~keep).tolist()
         assert 250 < np.count_nonzero(keep) < t.size
         tk, e, h, out = t[keep], live[keep, 1], live[keep, 2], live[keep, 3].astype(bool)
