@@ -31,6 +31,7 @@ from driver_sim.can.periodic import PeriodicThread
 from driver_sim.can.protocol import DEVICE_GROUPS, FRAME_ERRORS, CanProtocol
 from driver_sim.can.torque_limiter import TorqueLimiter, TorqueLimits
 from driver_sim.can.watchdog import RateMeter, RollingCounter, Watchdog
+from driver_sim.core.param_meta import param
 from driver_sim.errors import ConfigError
 
 __all__ = ['BRIDGE_COUNTERS', 'BridgeParams', 'CanBridge', 'PedalSample', 'WheelSample']
@@ -64,12 +65,17 @@ class BridgeParams:
         Republish period of stale inputs [s].
     """
 
-    torque_rate_hz: float = 500.0
+    torque_rate_hz: float = param(500.0, unit='Hz', doc='torque frame rate',
+                                  range=(1.0, 10000.0))
     limits: TorqueLimits = field(default_factory=TorqueLimits)
-    torque_timeout_s: float = 0.02
-    wheel_timeout_s: float = 0.02
-    heartbeat_timeout_s: float = 0.5
-    stale_period_s: float = 0.02
+    torque_timeout_s: float = param(0.02, unit='s', doc='no torque_demand for this long: '
+                                    'zero torque', range=(0.001, 10.0))
+    wheel_timeout_s: float = param(0.02, unit='s', doc='no wheel/pedal frame for this long: '
+                                   'stale', range=(0.001, 10.0))
+    heartbeat_timeout_s: float = param(0.5, unit='s', doc='no heartbeat for this long: '
+                                       'warning', range=(0.001, 60.0))
+    stale_period_s: float = param(0.02, unit='s', doc='republish period of stale inputs',
+                                  range=(0.001, 10.0))
 
     def __post_init__(self) -> None:
         if not 1.0 <= self.torque_rate_hz <= 10000.0:

@@ -25,6 +25,7 @@ from driver_sim.can.link import BusConfig, CanLink
 from driver_sim.can.periodic import PeriodicThread
 from driver_sim.can.protocol import DEVICE_GROUPS, FRAME_ERRORS, CanProtocol
 from driver_sim.can.watchdog import RateMeter, RollingCounter, Watchdog
+from driver_sim.core.param_meta import param
 from driver_sim.errors import ConfigError
 
 __all__ = ['DeviceParams', 'WheelDevice']
@@ -48,11 +49,13 @@ class DeviceParams:
         Pedal positions sent (0-1) until `WheelDevice.set_pedals` changes them.
     """
 
-    rate_hz: float = 500.0
-    torque_timeout_s: float = 0.02
-    heartbeat_period_s: float = 0.0
-    throttle_ratio: float = 0.0
-    brake_ratio: float = 0.0
+    rate_hz: float = param(500.0, unit='Hz', doc='frame rate', range=(1.0, 10000.0))
+    torque_timeout_s: float = param(0.02, unit='s', doc='motor off without torque frames for',
+                                    range=(0.001, 10.0))
+    heartbeat_period_s: float = param(0.0, unit='s', doc='status frame period; 0: the DBC '
+                                      'cycle time', range=(0.0, 60.0))
+    throttle_ratio: float = param(0.0, unit='-', doc='throttle sent (0-1)', range=(0.0, 1.0))
+    brake_ratio: float = param(0.0, unit='-', doc='brake sent (0-1)', range=(0.0, 1.0))
 
     def __post_init__(self) -> None:
         if not 1.0 <= self.rate_hz <= 10000.0:

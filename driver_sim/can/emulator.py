@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from driver_sim.core.param_meta import param
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE
 from driver_sim.errors import ConfigError
 
@@ -65,11 +66,15 @@ class ColumnParams:
         End stops at +-this [rad] (450 deg).
     """
 
-    inertia_kgm2: float = DEFAULT_VEHICLE.column_inertia_kgm2
-    damping_nms_per_rad: float = 0.0
-    stiffness_nm_per_rad: float = 0.0
-    friction_nm: float = 0.0
-    max_angle_rad: float = 2.5 * math.pi
+    inertia_kgm2: float = param(DEFAULT_VEHICLE.column_inertia_kgm2, unit='kg m^2',
+                                doc='J (vehicle.yaml column_inertia_kgm2)', range=(1e-4, 10.0))
+    damping_nms_per_rad: float = param(0.0, unit='N m s/rad', doc='device viscous friction b',
+                                       range=(0.0, 100.0))
+    stiffness_nm_per_rad: float = param(0.0, unit='N m/rad', doc='mechanical centring spring '
+                                        'k', range=(0.0, 1000.0))
+    friction_nm: float = param(0.0, unit='N m', doc='Coulomb friction', range=(0.0, 100.0))
+    max_angle_rad: float = param(2.5 * math.pi, unit='rad', doc='end stops',
+                                 range=(0.1, 50.0))
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.inertia_kgm2) and self.inertia_kgm2 > 0.0):
@@ -108,15 +113,18 @@ class HandParams:
         Profile start, device time [s], >= 0.
     """
 
-    mode: str = 'none'
-    stiffness_nm_per_rad: float = 60.0
-    damping_nms_per_rad: float = 2.0
-    integral_nm_per_rads: float = 100.0
-    max_torque_nm: float = 20.0
-    profile: str = 'step'
-    amplitude: float = 0.0
-    frequency_hz: float = 0.5
-    start_s: float = 0.0
+    mode: str = param('none', unit='', doc='hand mode', choices=HAND_MODES)
+    stiffness_nm_per_rad: float = param(60.0, unit='N m/rad', doc='K_p', range=(0.0, 1e4))
+    damping_nms_per_rad: float = param(2.0, unit='N m s/rad', doc='K_d', range=(0.0, 1e3))
+    integral_nm_per_rads: float = param(100.0, unit='N m/(rad s)', doc='K_i',
+                                        range=(0.0, 1e5))
+    max_torque_nm: float = param(20.0, unit='N m', doc='|T_hand|', range=(0.01, 1000.0))
+    profile: str = param('step', unit='', doc='profile (torque, angle modes)',
+                         choices=HAND_PROFILES)
+    amplitude: float = param(0.0, unit='N m or rad', doc='amplitude: [N m] (torque) or [rad] '
+                             '(angle)', range=(-100.0, 100.0))
+    frequency_hz: float = param(0.5, unit='Hz', doc='sine frequency', range=(0.0, 100.0))
+    start_s: float = param(0.0, unit='s', doc='profile start, device time', range=(0.0, 1e6))
 
     def __post_init__(self) -> None:
         if self.mode not in HAND_MODES:

@@ -22,11 +22,12 @@ import math
 import threading
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import can
 
+from driver_sim.core.param_meta import param
 from driver_sim.errors import ConfigError
 
 __all__ = ['ECHO_WINDOW', 'LINK_COUNTERS', 'BusConfig', 'CanLink', 'open_bus']
@@ -68,17 +69,26 @@ class BusConfig:
         First and longest wait between reopen attempts [s].
     """
 
-    interface: str = 'socketcan'
-    channel: str = 'can0'
-    bitrate: int = 500000
-    kwargs: Mapping[str, Any] = field(default_factory=dict)
-    receive_timeout_s: float = 0.05
-    send_timeout_s: float = 0.0005
-    send_retries: int = 3
-    send_backoff_s: float = 0.0001
-    reopen_after_errors: int = 3
-    reopen_backoff_s: float = 0.05
-    reopen_backoff_max_s: float = 2.0
+    interface: str = param('socketcan', unit='', doc='python-can interface: socketcan, pcan, '
+                           'kvaser, vector, virtual, udp_multicast, ...')
+    channel: str = param('can0', unit='', doc='interface channel (can0, PCAN_USBBUS1, '
+                         '239.74.163.2, ...)')
+    bitrate: int = param(500000, unit='bit/s', doc='bit rate; 0: the interface default',
+                         range=(0, 8000000))
+    kwargs: Mapping[str, Any] = param(unit='', doc='extra interface keyword arguments, JSON '
+                                      'object', default_factory=dict)
+    receive_timeout_s: float = param(0.05, unit='s', doc='longest recv block',
+                                     range=(0.001, 1.0))
+    send_timeout_s: float = param(0.0005, unit='s', doc='send timeout', range=(0.0, 0.1))
+    send_retries: int = param(3, unit='-', doc='retries of a failed send', range=(0, 100))
+    send_backoff_s: float = param(0.0001, unit='s', doc='first retry back-off, doubling',
+                                  range=(0.0, 0.1))
+    reopen_after_errors: int = param(3, unit='-', doc='receive errors in a row that reopen '
+                                     'the bus', range=(1, 1000))
+    reopen_backoff_s: float = param(0.05, unit='s', doc='first reopen back-off, doubling',
+                                    range=(0.0, 60.0))
+    reopen_backoff_max_s: float = param(2.0, unit='s', doc='longest reopen back-off',
+                                        range=(0.0, 600.0))
 
     def __post_init__(self) -> None:
         if not self.interface:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from driver_sim.core.param_meta import param
 from driver_sim.errors import ConfigError
 
 __all__ = ['TorqueLimiter', 'TorqueLimits']
@@ -28,8 +29,8 @@ class TorqueLimits:
         |dT/dt| limit [N m/s], > 0 (inf: no slew limit).
     """
 
-    max_torque_nm: float = 15.0
-    max_slew_nmps: float = 300.0
+    max_torque_nm: float = param(15.0, unit='N m', doc='|torque| sent', range=(0.01, 1000.0))
+    max_slew_nmps: float = param(300.0, unit='N m/s', doc='|dT/dt| sent', range=(0.01, 1e6))
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.max_torque_nm) and self.max_torque_nm > 0.0):

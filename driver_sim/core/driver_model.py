@@ -32,6 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from driver_sim.core.nms import NmsParams, nms_simple_state_space
+from driver_sim.core.param_meta import param
 from driver_sim.core.vehicle_model import (
     DEFAULT_VEHICLE,
     VehicleParams,
@@ -81,17 +82,28 @@ class DriverParams:
         R2, cost on steering-wheel angle [1/rad^2]; Sharp keeps it at 1 (eq. 3.11).
     """
 
-    model: str = 'G_I'
-    q_y: float = 0.05
-    q_theta: float = 5.0
-    preview_time_s: float = 4.0
-    sample_period_s: float = 0.05
-    delay_states: int = 4
-    nms_freq_hz: float = 1.0
-    nms_damping: float | None = None
-    lead_freq_hz: float = 9.0
-    lead_damping: float = 0.707
-    steer_weight: float = 1.0
+    model: str = param('G_I', unit='', doc='internal model, G_I ... G_VIII (chapter 3)')
+    q_y: float = param(0.05, unit='1/m^2', doc='q_y, cost on lateral error (eq. 3.14)',
+                       range=(0.0, 1e6))
+    q_theta: float = param(5.0, unit='1/rad^2', doc='q_theta, cost on heading error '
+                           '(eq. 3.14)', range=(0.0, 1e6))
+    preview_time_s: float = param(4.0, unit='s', doc='T_p, preview; a whole number (>= 2) of '
+                                  'sample periods (section 3.3)', range=(0.001, 60.0))
+    sample_period_s: float = param(0.05, unit='s', doc='T of the discrete LQR '
+                                   '(section 3.4.1)', range=(0.001, 0.5))
+    delay_states: int = param(4, unit='-', doc='N_d, delay states of G_IV (section 3.3)',
+                              range=(0, 1000))
+    nms_freq_hz: float = param(1.0, unit='Hz', doc='NMS natural frequency omega_n '
+                               '(section 3.3)', range=(0.001, 100.0))
+    nms_damping: float | None = param(None, unit='-', doc='NMS damping xi; unset: the '
+                                      "model's (0.707 G_V, 0.45 G_VI-G_VIII)",
+                                      range=(0.001, 10.0))
+    lead_freq_hz: float = param(9.0, unit='Hz', doc='lead compensator of N(s) '
+                                '(section 3.2.5)', range=(0.001, 1000.0))
+    lead_damping: float = param(0.707, unit='-', doc='lead compensator damping '
+                                '(section 3.2.5)', range=(0.001, 10.0))
+    steer_weight: float = param(1.0, unit='1/rad^2', doc='R2, cost on steering-wheel angle '
+                                '(eq. 3.11)', range=(1e-9, 1e9))
 
     def __post_init__(self) -> None:
         object.__setattr__(self, 'model', get_driver_model(self.model).name)

@@ -35,6 +35,7 @@ from driver_sim.core.driver_model import DriverParams, get_driver_model
 from driver_sim.core.lqr_preview import DriverGains, driver_gains
 from driver_sim.core.nms import nms_lead_state_space
 from driver_sim.core.noise import NoiseGenerator, NoiseParams
+from driver_sim.core.param_meta import param
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams, discretize_zoh
 from driver_sim.errors import ConfigError
 
@@ -100,10 +101,14 @@ class VirtualDriverParams:
     """
 
     driver: DriverParams = field(default_factory=DriverParams)
-    loop_delay_s: float = 0.0
+    loop_delay_s: float = param(0.0, unit='s', doc='tau, whole sample periods between '
+                                'perception and action; 0: the ideal controller of chapter 3, '
+                                'the fitted drivers of Table 5.3 have 0.2', range=(0.0, 60.0))
     noise: NoiseParams = field(default_factory=NoiseParams)
-    noise_entry: str | None = None
-    max_steer_rad: float = 3.0 * np.pi
+    noise_entry: str | None = param(None, unit='', doc="where the noise enters; unset: the "
+                                    "model's", choices=NOISE_ENTRIES)
+    max_steer_rad: float = param(3.0 * np.pi, unit='rad', doc='saturation of the '
+                                 'steering-wheel angle (1.5 turns)', range=(0.001, 100.0))
 
     def __post_init__(self) -> None:
         whole_steps(self.loop_delay_s, self.driver.sample_period_s, 'loop_delay_s')

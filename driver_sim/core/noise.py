@@ -9,6 +9,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import signal
 
+from driver_sim.core.param_meta import param
 from driver_sim.errors import ConfigError
 
 __all__ = [
@@ -43,8 +44,10 @@ class NoiseParams:
         Cut-on of the inverted 2nd-order Butterworth zeros of M [Hz] (9 Hz).
     """
 
-    rms_rad: float = 0.0
-    colour: str = 'M'
+    rms_rad: float = param(0.0, unit='rad', doc='Xi(eta), RMS of the coloured noise; 0: none '
+                           '(section 4.2.1.2: base 10 deg)', range=(0.0, 10.0))
+    colour: str = param('M', unit='', doc='noise colour: M (eq. 4.23) or white',
+                        choices=NOISE_COLOURS)
     pole_freq_hz: float = 1.0
     zero_freq_hz: float = 9.0
 

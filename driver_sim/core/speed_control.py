@@ -45,19 +45,35 @@ import numpy.typing as npt
 from driver_sim.core.longitudinal_model import STANDSTILL_SPEED_MPS
 from driver_sim.core.lqr_driver import DriverStep, LqrPreviewDriver, VirtualDriverParams
 from driver_sim.core.lqr_preview import DriverGains, driver_gains
+from driver_sim.core.param_meta import ParamMeta, param
 from driver_sim.core.road import Road
 from driver_sim.core.speed_choice import TABLE_2_1, surface_speed_mps
 from driver_sim.core.stability import closed_loop_stability
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
 from driver_sim.errors import ConfigError, DriverSimWarning
 
-__all__ = ['FreeSpeedDriver', 'SpeedChoiceParams', 'SpeedProfile', 'TABLE_5_4_TYPICAL',
-           'design_speed_mps', 'pedal_command', 'scheduled_weights']
+__all__ = ['COEFFICIENT_META', 'WEIGHT_SCHEDULE_META', 'FreeSpeedDriver', 'SpeedChoiceParams',
+           'SpeedProfile', 'TABLE_5_4_TYPICAL', 'design_speed_mps', 'pedal_command',
+           'scheduled_weights']
 
 FloatArray = npt.NDArray[np.float64]
 
 #: Table 5.4, subjects 2-5 (typical, G_I, 2.5 m road): (speed [m/s], q_y, q_theta).
 TABLE_5_4_TYPICAL = ((20.0, 0.140, 19.4), (40.0, 0.0809, 16.8))
+
+#: `SpeedChoiceParams.coefficients`, entry by entry (defaults: TABLE_2_1).
+COEFFICIENT_META = {
+    'a4_mps': ParamMeta('m/s', 'a4 of eq. 2.3 (Table 2.1)', (-1e6, 1e6)),
+    'b4_m2ps': ParamMeta('m^2/s', 'b4 of eq. 2.3 (Table 2.1)', (-1e6, 1e6)),
+    'c4_1ps': ParamMeta('1/s', 'c4 of eq. 2.3 (Table 2.1)', (-1e6, 1e6)),
+    'd4_mps': ParamMeta('m/s', 'd4 of eq. 2.3 (Table 2.1)', (-1e6, 1e6)),
+}
+#: `SpeedChoiceParams.weight_schedule`, column by column (rows: speed_mps, q_y, q_theta).
+WEIGHT_SCHEDULE_META = {
+    'weight_speeds_mps': ParamMeta('m/s', 'steering-weight schedule: speeds'),
+    'weight_q_y': ParamMeta('1/m^2', 'steering-weight schedule: q_y at those speeds'),
+    'weight_q_theta': ParamMeta('1/rad^2', 'steering-weight schedule: q_theta at those speeds'),
+}
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,11 +103,16 @@ class SpeedChoiceParams:
     """
 
     coefficients: dict[str, float] = field(default_factory=lambda: dict(TABLE_2_1))
-    max_speed_mps: float = 60.0
-    decel_mps2: float = 3.0
-    lookahead_s: float = 1.0
-    time_constant_s: float = 1.0
-    gain_speed_step_mps: float = 1.0
+    max_speed_mps: float = param(60.0, unit='m/s', doc='U_max, cap on straights',
+                                 range=(0.1, 200.0))
+    decel_mps2: float = param(3.0, unit='m/s^2', doc='a_b, planned braking',
+                              range=(0.001, 100.0))
+    lookahead_s: float = param(1.0, unit='s', doc='t_look, the target is read this far ahead',
+                               range=(0.0, 60.0))
+    time_constant_s: float = param(1.0, unit='s', doc='tau of the speed loop',
+                                   range=(0.001, 600.0))
+    gain_speed_step_mps: float = param(1.0, unit='m/s', doc='steering gains designed per band '
+                                       'of this width', range=(0.001, 100.0))
     weight_schedule: tuple[tuple[float, float, float], ...] = ()
     stability_margin: float = 0.01
 

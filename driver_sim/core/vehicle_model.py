@@ -9,6 +9,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.linalg import expm
 
+from driver_sim.core.param_meta import param
 from driver_sim.errors import ConfigError
 
 __all__ = [
@@ -67,21 +68,31 @@ class VehicleParams:
         Traction saturation of the longitudinal tyre force [m/s^2] (Appendix B: 1 g).
     """
 
-    cornering_stiffness_front_npr: float = 152386.0
-    cornering_stiffness_rear_npr: float = 152386.0
-    cg_to_front_axle_m: float = 1.2
-    cg_to_rear_axle_m: float = 1.4
-    mass_kg: float = 1673.0
-    yaw_inertia_kgm2: float = 2811.0
-    steering_ratio: float = 16.0
-    vehicle_width_m: float = 2.0
-    column_stiffness_nm_per_rad: float = 0.08 * 180.0 / np.pi
-    column_damping_nms_per_rad: float = 0.004 * 180.0 / np.pi
-    column_inertia_kgm2: float = 0.04
-    max_power_w: float = 1.0e6
-    drag_coefficient_kgpm: float = 4.0
-    rolling_resistance_n: float = 0.015 * 1673.0 * 9.81
-    max_accel_mps2: float = 9.81
+    cornering_stiffness_front_npr: float = param(152386.0, unit='N/rad', doc='C_f, Table '
+                                                 'A.6.2', range=(1e3, 1e7))
+    cornering_stiffness_rear_npr: float = param(152386.0, unit='N/rad', doc='C_r, Table '
+                                                'A.6.2', range=(1e3, 1e7))
+    cg_to_front_axle_m: float = param(1.2, unit='m', doc='a', range=(0.1, 10.0))
+    cg_to_rear_axle_m: float = param(1.4, unit='m', doc='b', range=(0.1, 10.0))
+    mass_kg: float = param(1673.0, unit='kg', doc='M', range=(10.0, 1e5))
+    yaw_inertia_kgm2: float = param(2811.0, unit='kg m^2', doc='I', range=(1.0, 1e6))
+    steering_ratio: float = param(16.0, unit='-', doc='K_sw, wheel angle per road-wheel '
+                                  'angle (eq. 2.1)', range=(1.0, 100.0))
+    vehicle_width_m: float = param(2.0, unit='m', doc='W_v (section 2.1.6)', range=(0.1, 5.0))
+    column_stiffness_nm_per_rad: float = param(0.08 * 180.0 / np.pi, unit='N m/rad',
+                                               doc='K_col (0.08 N m/deg)', range=(0.0, 100.0))
+    column_damping_nms_per_rad: float = param(0.004 * 180.0 / np.pi, unit='N m s/rad',
+                                              doc='lambda_col (0.004 N m s/deg)',
+                                              range=(0.0, 100.0))
+    column_inertia_kgm2: float = param(0.04, unit='kg m^2', doc='wheel + column + motor '
+                                       'inertia (not in the thesis)', range=(0.0, 10.0))
+    max_power_w: float = param(1.0e6, unit='W', doc='P_max, Appendix B', range=(1.0, 1e8))
+    drag_coefficient_kgpm: float = param(4.0, unit='N/(m/s)^2', doc='A C_d, Appendix B',
+                                         range=(0.0, 100.0))
+    rolling_resistance_n: float = param(0.015 * 1673.0 * 9.81, unit='N', doc='F_roll '
+                                        '(0.015 M g)', range=(0.0, 1e5))
+    max_accel_mps2: float = param(9.81, unit='m/s^2', doc='traction limit, Appendix B: 1 g',
+                                  range=(0.1, 100.0))
 
     def __post_init__(self) -> None:
         for f in fields(self):
