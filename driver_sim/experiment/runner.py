@@ -25,6 +25,7 @@ from driver_sim.experiment.can_session import can_node_parameters, can_processes
 from driver_sim.experiment.domains import check_domain_id, claim_domain
 from driver_sim.experiment.processes import ProcessGroup, isolated_env
 from driver_sim.experiment.session import Session, Trial
+from driver_sim.io.param_schema import DRIVER
 from driver_sim.io.params_file import params_for
 
 __all__ = ['ExperimentError', 'ExperimentRunner', 'TrialOutcome', 'git_revision']
@@ -89,8 +90,9 @@ class ExperimentRunner:
         self.accelerated = session.clock_mode == 'accelerated'
         self.processes: ProcessGroup | None = None
         self.cpu_seconds: dict[str, float] = {}
-        self.period_s = float(params_for(session.driver).get('sample_period_s', 0.05)) \
-            if session.steering == 'virtual' else 0.05
+        period = DRIVER['sample_period_s'].default     # the driver's T; DriverParams' default
+        self.period_s = float(params_for(session.driver).get('sample_period_s', period)) \
+            if session.steering == 'virtual' else period
 
     # -- parameters -------------------------------------------------------------------
     def node_parameters(self) -> dict[str, dict[str, Any]]:

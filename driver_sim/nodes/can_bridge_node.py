@@ -22,7 +22,7 @@ from rclpy.parameter import Parameter
 
 from driver_sim.can.bridge import BridgeParams, CanBridge, PedalSample, WheelSample
 from driver_sim.can.link import BusConfig
-from driver_sim.can.torque_limiter import TorqueLimits
+from driver_sim.io.param_schema import BRIDGE
 from driver_sim.nodes import convert
 from driver_sim.nodes.can_common import (
     declare_bus,
@@ -31,7 +31,7 @@ from driver_sim.nodes.can_common import (
     pedals_msg,
     wheel_state_msg,
 )
-from driver_sim.nodes.common import Diagnostics, declare, run_node, stream_qos
+from driver_sim.nodes.common import Diagnostics, declare_group, run_node, stream_qos
 from driver_sim_msgs.msg import Pedals, SteerCommand, TorqueDemand, WheelState
 
 STEER_TOPIC, PEDALS_TOPIC, WHEEL_TOPIC, TORQUE_TOPIC = (
@@ -39,26 +39,9 @@ STEER_TOPIC, PEDALS_TOPIC, WHEEL_TOPIC, TORQUE_TOPIC = (
 
 
 def declare_bridge(node: Node) -> BridgeParams:
-    """Declare the bridge's timing and limits."""
-    return BridgeParams(
-        torque_rate_hz=declare(node, 'torque_rate_hz', 500.0, 'torque frame rate [Hz]',
-                               low=1.0, high=10000.0),
-        limits=TorqueLimits(
-            max_torque_nm=declare(node, 'max_torque_nm', 15.0, '|torque| sent [N m]',
-                                  low=0.01, high=1000.0),
-            max_slew_nmps=declare(node, 'max_slew_nmps', 300.0, '|dT/dt| sent [N m/s]',
-                                  low=0.01, high=1e6)),
-        torque_timeout_s=declare(node, 'torque_timeout_s', 0.02,
-                                 'no torque_demand for this long: zero torque [s]',
-                                 low=0.001, high=10.0),
-        wheel_timeout_s=declare(node, 'wheel_timeout_s', 0.02,
-                                'no wheel/pedal frame for this long: stale [s]', low=0.001,
-                                high=10.0),
-        heartbeat_timeout_s=declare(node, 'heartbeat_timeout_s', 0.5,
-                                    'no heartbeat for this long: warning [s]', low=0.001,
-                                    high=60.0),
-        stale_period_s=declare(node, 'stale_period_s', 0.02,
-                               'republish period of stale inputs [s]', low=0.001, high=10.0))
+    """Declare the bridge's timing and limits (BridgeParams, TorqueLimits fields)."""
+    params: BridgeParams = declare_group(node, BRIDGE)
+    return params
 
 
 class CanBridgeNode(Node):

@@ -4,14 +4,13 @@
 from __future__ import annotations
 
 import cProfile
-import dataclasses
 import os
 import signal
 import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import rclpy
@@ -32,6 +31,7 @@ from rclpy.signals import SignalHandlerOptions
 from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.vehicle_model import VehicleParams
 from driver_sim.errors import ConfigError, DriverSimError
+from driver_sim.io.param_schema import SPEED_CHOICE, VEHICLE, Param, ParamGroup
 
 __all__ = [
     'ACK_QOS',
@@ -41,6 +41,8 @@ __all__ = [
     'Diagnostics',
     'declare',
     'declare_clock_mode',
+    'declare_group',
+    'declare_param',
     'declare_speed_choice',
     'declare_vehicle',
     'make_executor',
@@ -88,15 +90,18 @@ def stream_qos(clock_mode: str) -> QoSProfile:
     return _REALTIME_QOS if clock_mode == 'realtime' else _LOCKSTEP_QOS
 
 
-def _descriptor(description: str, low: float | None, high: float | None, value: Any,
+_ROS_TYPES = {float: Parameter.Type.DOUBLE, int: Parameter.Type.INTEGER,
+              str: Parameter.Type.STRING, bool: Parameter.Type.BOOL,
+              list: Parameter.Type.DOUBLE_ARRAY}
+
+
+def _descriptor(description: str, low: float | None, high: float | None, kind: type,
                 read_only: bool) -> ParameterDescriptor:
     d = ParameterDescriptor(description=description, read_only=read_only)
     if low is not None and high is not None:
-        if isinstance(value, bool):
-            pass
-        elif isinstance(value, int):
+        if kind is int:
             d.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
-        elif isinstance(value, float):
+        elif kind is float:
             d.floating_point_range = [FloatingPointRange(from_value=float(low),
                                                          to_value=float(high), step=0.0)]
     return d
@@ -104,81 +109,75 @@ def _descriptor(description: str, low: float | None, high: float | None, value: 
 
 def declare(node: Node, name: str, default: Any, description: str, *,
             low: float | None = None, high: float | None = None,
-            read_only: bool = True) -> Any:
+            read_only: bool = True, kind: type | None = None) -> Any:
     """Declare one parameter with a descriptor and return its value.
 
     Out-of-range or mistyped values (a YAML ``25`` for a float) make rclpy raise; that is
-    turned into a ConfigError naming the parameter, so the node exits at start-up.
+    turned into a ConfigError naming the parameter, so the node exits at start-up. A None
+    `default` declares the parameter of type `kind` unset: its value is None unless given.
     """
+    kind = type(default) if kind is None else kind
     try:
+        value = _ROS_TYPES[kind] if default is None else default
         return node.declare_parameter(
-            name, default, _descriptor(description, low, high, default, read_only)).value
+            name, value, _descriptor(description, low, high, kind, read_only)).value
     except Exception as err:   # rclpy raises several unrelated types here
         raise ConfigError(f'parameter {name!r} of node {node.get_name()!r}: {err}; '
                           f'({description})') from err
 
 
-_VEHICLE_DOC = {
-    'cornering_stiffness_front_npr': ('C_f [N/rad], Table A.6.2', 1e3, 1e7),
-    'cornering_stiffness_rear_npr': ('C_r [N/rad], Table A.6.2', 1e3, 1e7),
-    'cg_to_front_axle_m': ('a [m]', 0.1, 10.0),
-    'cg_to_rear_axle_m': ('b [m]', 0.1, 10.0),
-    'mass_kg': ('M [kg]', 10.0, 1e5),
-    'yaw_inertia_kgm2': ('I [kg m^2]', 1.0, 1e6),
-    'steering_ratio': ('K_sw, wheel angle per road-wheel angle [-]', 1.0, 100.0),
-    'vehicle_width_m': ('W_v [m]', 0.1, 5.0),
-    'column_stiffness_nm_per_rad': ('K_col [N m/rad] (0.08 N m/deg)', 0.0, 100.0),
-    'column_damping_nms_per_rad': ('lambda_col [N m s/rad] (0.004 N m s/deg)', 0.0, 100.0),
-    'column_inertia_kgm2': ('wheel + column inertia [kg m^2]', 0.0, 10.0),
-    'max_power_w': ('P_max [W], Appendix B', 1.0, 1e8),
-    'drag_coefficient_kgpm': ('A C_d [N/(m/s)^2], Appendix B', 0.0, 100.0),
-    'rolling_resistance_n': ('F_roll [N]', 0.0, 1e5),
-    'max_accel_mps2': ('traction limit [m/s^2], Appendix B: 1 g', 0.1, 100.0),
-}
+def declare_param(node: Node, param: Param, *, prefix: str = '',
+                  default: Any = None) -> Any:
+    """Declare one schema parameter: its default (or `default`), description, range.
+
+    A required parameter is declared unset, so the node fails at start-up without it.
+    """
+    value = None if param.required else param.default if default is None else default
+    low, high = param.meta.range if param.meta.range is not None else (None, None)
+    got = declare(node, prefix + param.name, value, param.description, low=low, high=high,
+                  kind=param.kind)
+    return [float(v) for v in got] if param.kind is list and got is not None else got
+
+
+def declare_group(node: Node, group: ParamGroup, *,
+                  defaults: Mapping[str, Any] | None = None) -> Any:
+    """Declare a parameter group (driver_sim.io.param_schema) and build its object.
+
+    Each parameter is declared from its dataclass field (default, unit, range); the values
+    received then go through the same `ParamGroup.load` as a file read offline, so one file
+    builds one object in the graph and offline.
+
+    Parameters
+    ----------
+    node : Node
+        The node declaring them.
+    group : ParamGroup
+        E.g. ``DRIVER``, ``VEHICLE``, ``BUS``.
+    defaults : mapping, optional
+        Other defaults of this node for some keys (the co-located CAN demo: a virtual bus).
+
+    Returns
+    -------
+    object
+        What the group builds (a VehicleParams, a DriverSetup, ...).
+    """
+    defaults = defaults or {}
+    values = {p.name: declare_param(node, p, prefix=group.prefix, default=defaults.get(p.name))
+              for p in group.params}
+    return group.load({k: v for k, v in values.items() if v is not None},
+                      source=f'parameters of node {node.get_name()!r}')
 
 
 def declare_vehicle(node: Node) -> VehicleParams:
     """Declare every VehicleParams field (params/vehicle.yaml) and build the dataclass."""
-    values = {}
-    for f in dataclasses.fields(VehicleParams):
-        doc, low, high = _VEHICLE_DOC[f.name]
-        values[f.name] = declare(node, f.name, float(f.default), doc, low=low, high=high)
-    return VehicleParams(**values)
-
-
-_SPEED_CHOICE_DOC = {
-    'enabled': 'choose the speed with the pedals in free-speed trials (speed_mps 0)',
-    'a4_mps': 'a4 of eq. 2.3 [m/s] (Table 2.1)', 'b4_m2ps': 'b4 of eq. 2.3 [m^2/s]',
-    'c4_1ps': 'c4 of eq. 2.3 [1/s]', 'd4_mps': 'd4 of eq. 2.3 [m/s]',
-    'max_speed_mps': 'cap on straights [m/s]', 'decel_mps2': 'planned braking [m/s^2]',
-    'lookahead_s': 'target read this far ahead [s]', 'time_constant_s': 'speed loop [s]',
-    'gain_speed_step_mps': 'steering gains designed per band of this width [m/s]',
-    'weight_speeds_mps': 'weight schedule: speeds [m/s]', 'weight_q_y': 'q_y at those speeds',
-    'weight_q_theta': 'q_theta at those speeds',
-}
+    vehicle: VehicleParams = declare_group(node, VEHICLE)
+    return vehicle
 
 
 def declare_speed_choice(node: Node) -> SpeedChoiceParams | None:
     """Declare ``speed_choice.*`` (params/drivers/speed_choice_*.yaml); None if disabled."""
-    from driver_sim.io.params_file import (
-        SPEED_CHOICE_KEYS,
-        speed_choice_defaults,
-        speed_choice_from_mapping,
-    )
-
-    defaults = speed_choice_defaults()
-    raw: dict[str, Any] = {}
-    for key, kind in SPEED_CHOICE_KEYS.items():
-        name = f'speed_choice.{key}'
-        if kind is list:      # no default: unset unless the file gives it
-            value = node.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY,
-                                           ParameterDescriptor(description=_SPEED_CHOICE_DOC[
-                                               key], read_only=True)).value
-            if value is not None:
-                raw[key] = [float(v) for v in value]
-        else:
-            raw[key] = declare(node, name, defaults[key], _SPEED_CHOICE_DOC[key])
-    return speed_choice_from_mapping(raw, source=f'{node.get_name()} speed_choice parameters')
+    speed_choice: SpeedChoiceParams | None = declare_group(node, SPEED_CHOICE)
+    return speed_choice
 
 
 class Diagnostics:

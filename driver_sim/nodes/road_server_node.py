@@ -15,9 +15,10 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 from visualization_msgs.msg import MarkerArray
 
+from driver_sim.io.param_schema import VEHICLE
 from driver_sim.io.road_spec import RoadSpec, build_road
 from driver_sim.nodes import convert
-from driver_sim.nodes.common import LATCHED_QOS, Diagnostics, declare, run_node
+from driver_sim.nodes.common import LATCHED_QOS, Diagnostics, declare, declare_param, run_node
 from driver_sim_msgs.msg import Road as RoadMsg
 from driver_sim_msgs.msg import TrialEvent
 
@@ -40,7 +41,7 @@ class RoadServerNode(Node):
         super().__init__('road_server')
         values = {f.name: declare(self, f.name, f.default, _DOC[f.name])
                   for f in dataclasses.fields(RoadSpec)}
-        self._vehicle_width = declare(self, 'vehicle_width_m', 2.0, 'W_v [m]', low=0.1, high=5.0)
+        self._vehicle_width = declare_param(self, VEHICLE['vehicle_width_m'])
         publish_now = declare(self, 'publish_on_start', True,
                               'publish the parameters\' road at start (standalone use)')
         self._spec = RoadSpec(**values)

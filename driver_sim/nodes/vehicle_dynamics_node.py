@@ -18,11 +18,14 @@ integration is `sim.vehicle_loop` over the core.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock as WallClock
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from driver_sim.io.param_schema import DRIVER
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
     ACK_QOS,
@@ -31,6 +34,7 @@ from driver_sim.nodes.common import (
     Diagnostics,
     declare,
     declare_clock_mode,
+    declare_param,
     declare_vehicle,
     run_node,
     stream_qos,
@@ -61,8 +65,8 @@ class VehicleDynamicsNode(Node):
         vehicle = declare_vehicle(self)
         rate = declare(self, 'rate_hz', 500.0, 'integration rate [Hz]', low=10.0, high=5000.0)
         self._mode = declare_clock_mode(self)
-        period = declare(self, 'driver_period_s', 0.05, 'driver sample period T [s]',
-                         low=0.001, high=0.5)
+        # the driver's T (DriverParams.sample_period_s), under the vehicle's own name
+        period = declare_param(self, replace(DRIVER['sample_period_s'], name='driver_period_s'))
         names = (declare(self, 'lockstep_ready_nodes', '', 'comma-separated'),
                  declare(self, 'lockstep_step_nodes', '', 'comma-separated'))
         params = SchedulerParams(

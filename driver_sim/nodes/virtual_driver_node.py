@@ -5,7 +5,10 @@ Topics (relative): sub ``road``, ``trial`` (latched), ``vehicle_state_sampled`` 
 at driver instants); pub ``steer_cmd`` (SteerCommand, source VIRTUAL, stamped with the state
 it answers), ``driver_internals`` (preview offsets used, noise sample, LQR output),
 ``pedals`` (free-speed trials with ``speed_choice.enabled``, stamped likewise), ``step_ack``
-(ready per trial), ``/diagnostics``. It sees only what a human sees: the road and the
+(ready per trial), ``/diagnostics`` (also the driver as built, key by key of
+params/drivers/*.yaml). Parameters: those of `driver_sim.io.param_schema` ``DRIVER``
+(``model``, ``q_y``, ``q_theta`` required), ``VEHICLE`` and ``SPEED_CHOICE``
+(``speed_choice.*``), and ``clock_mode``. It sees only what a human sees: the road and the
 vehicle's motion; it computes its preview itself (section 3.4.2). In a free-speed trial
 (speed 0) with speed choice it also drives the pedals and designs its steering for the
 speed it is doing (`core.speed_control.FreeSpeedDriver`).
@@ -19,15 +22,16 @@ from rclpy.node import Node
 from driver_sim.core.lqr_driver import LqrPreviewDriver
 from driver_sim.core.preview import preview_offsets
 from driver_sim.core.speed_control import FreeSpeedDriver
-from driver_sim.io.params_file import DRIVER_KEYS, virtual_driver_from_mapping
+from driver_sim.io.param_schema import DRIVER, DriverSetup
+from driver_sim.io.params_file import driver_mapping
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
     ACK_QOS,
     ACK_TOPIC,
     LATCHED_QOS,
     Diagnostics,
-    declare,
     declare_clock_mode,
+    declare_group,
     declare_speed_choice,
     declare_vehicle,
     run_node,
@@ -44,25 +48,18 @@ from driver_sim_msgs.msg import (
     VehicleState,
 )
 
-_DEFAULTS = {'model': 'G_I', 'q_y': 0.14, 'q_theta': 19.4, 'preview_time_s': 4.0,
-             'sample_period_s': 0.05, 'delay_states': 4, 'nms_freq_hz': 1.0,
-             'nms_damping': -1.0, 'lead_freq_hz': 9.0, 'lead_damping': 0.707,
-             'steer_weight': 1.0, 'loop_delay_s': 0.2, 'noise_rms_rad': 0.0,
-             'noise_colour': 'M', 'noise_entry': '', 'max_steer_rad': 3.0 * np.pi, 'seed': 0,
-             'design_speed_mps': 0.0}
-
 
 class VirtualDriverNode(Node):
     """Wire sampled vehicle states through an LqrPreviewDriver."""
 
     def __init__(self) -> None:
         super().__init__('virtual_driver')
-        raw = {k: declare(self, k, _DEFAULTS[k], f'{k} (params/drivers/*.yaml)')
-               for k in DRIVER_KEYS}
-        if raw['nms_damping'] < 0.0:   # -1: the model's default damping
-            del raw['nms_damping']
-        self._params, extra = virtual_driver_from_mapping(raw, source='virtual_driver params')
-        self._seed, self._design_speed = extra['seed'], extra['design_speed_mps']
+        # params/drivers/*.yaml, through the loader `driver-sim simulate --driver` uses
+        setup: DriverSetup = declare_group(self, DRIVER)
+        self._params, self._seed = setup.params, setup.seed
+        self._design_speed = setup.design_speed_mps
+        self._driver_values = driver_mapping(setup.params, seed=setup.seed,
+                                             design_speed_mps=setup.design_speed_mps)
         self._vehicle = declare_vehicle(self)
         self._speed_choice = declare_speed_choice(self)
         self._mode = declare_clock_mode(self)
@@ -81,7 +78,8 @@ class VirtualDriverNode(Node):
         self._last_steer = 0.0
         self._counts = {'samples': 0, 'saturated': 0}
         Diagnostics(self, 'virtual_driver', lambda: (
-            0, f'{self._params.driver.model} at {self._speed:g} m/s', dict(self._counts)))
+            0, f'{self._params.driver.model} at {self._speed:g} m/s',
+            {**self._counts, **self._driver_values}))
 
     def _on_trial(self, msg: TrialEvent) -> None:
         meta = convert.trial_from_msg(msg)

@@ -19,63 +19,26 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from driver_sim.can.device import DeviceParams, WheelDevice
-from driver_sim.can.emulator import HAND_MODES, ColumnParams, HandParams, WheelEmulator
+from driver_sim.can.emulator import WheelEmulator
 from driver_sim.can.link import BusConfig
+from driver_sim.io.param_schema import DEVICE, EMULATOR
 from driver_sim.nodes.can_common import declare_bus, declare_protocol, event_logger
-from driver_sim.nodes.common import Diagnostics, declare, run_node, stream_qos
+from driver_sim.nodes.common import Diagnostics, declare_group, run_node, stream_qos
 from driver_sim_msgs.msg import Pedals, SteerCommand
 
 HAND_TOPIC, PEDAL_TOPIC = 'hand_target', 'pedal_target'
 
 
 def declare_emulator(node: Node) -> WheelEmulator:
-    """Declare the column and hand parameters; build the emulator."""
-    column = ColumnParams(
-        inertia_kgm2=declare(node, 'column_inertia_kgm2', 0.04, 'J [kg m^2] (vehicle.yaml)',
-                             low=1e-4, high=10.0),
-        damping_nms_per_rad=declare(node, 'device_damping_nms_per_rad', 0.0,
-                                    'device viscous friction b [N m s/rad]', low=0.0,
-                                    high=100.0),
-        stiffness_nm_per_rad=declare(node, 'device_stiffness_nm_per_rad', 0.0,
-                                     'mechanical centring spring k [N m/rad]', low=0.0,
-                                     high=1000.0),
-        friction_nm=declare(node, 'device_friction_nm', 0.0, 'Coulomb friction [N m]',
-                            low=0.0, high=100.0),
-        max_angle_rad=declare(node, 'max_angle_rad', 7.853981633974483, 'end stops [rad]',
-                              low=0.1, high=50.0))
-    hand = HandParams(
-        mode=declare(node, 'hand_mode', 'none', ' | '.join(HAND_MODES)),
-        stiffness_nm_per_rad=declare(node, 'hand_stiffness_nm_per_rad', 60.0, 'K_p [N m/rad]',
-                                     low=0.0, high=1e4),
-        damping_nms_per_rad=declare(node, 'hand_damping_nms_per_rad', 2.0,
-                                    'K_d [N m s/rad]', low=0.0, high=1e3),
-        integral_nm_per_rads=declare(node, 'hand_integral_nm_per_rads', 100.0,
-                                     'K_i [N m/(rad s)]', low=0.0, high=1e5),
-        max_torque_nm=declare(node, 'hand_max_torque_nm', 20.0, '|T_hand| [N m]', low=0.01,
-                              high=1000.0),
-        profile=declare(node, 'hand_profile', 'step', 'step | sine (torque, angle modes)'),
-        amplitude=declare(node, 'hand_amplitude', 0.0, '[N m] (torque) or [rad] (angle)',
-                          low=-100.0, high=100.0),
-        frequency_hz=declare(node, 'hand_frequency_hz', 0.5, 'sine frequency [Hz]', low=0.0,
-                             high=100.0),
-        start_s=declare(node, 'hand_start_s', 0.0, 'profile start, device time [s]', low=0.0,
-                        high=1e6))
-    return WheelEmulator(column, hand)
+    """Declare the column and hand parameters (ColumnParams, ``hand_*`` HandParams)."""
+    emulator: WheelEmulator = declare_group(node, EMULATOR)
+    return emulator
 
 
 def declare_device(node: Node) -> DeviceParams:
-    """Declare the device's timing and fixed pedal positions."""
-    return DeviceParams(
-        rate_hz=declare(node, 'rate_hz', 500.0, 'frame rate [Hz]', low=1.0, high=10000.0),
-        torque_timeout_s=declare(node, 'torque_timeout_s', 0.02,
-                                 'motor off without torque frames for [s]', low=0.001,
-                                 high=10.0),
-        heartbeat_period_s=declare(node, 'heartbeat_period_s', 0.0,
-                                   'status frame period [s]; 0: the DBC cycle time', low=0.0,
-                                   high=60.0),
-        throttle_ratio=declare(node, 'throttle_ratio', 0.0, 'throttle sent [0-1]', low=0.0,
-                               high=1.0),
-        brake_ratio=declare(node, 'brake_ratio', 0.0, 'brake sent [0-1]', low=0.0, high=1.0))
+    """Declare the device's timing and fixed pedal positions (DeviceParams fields)."""
+    device: DeviceParams = declare_group(node, DEVICE)
+    return device
 
 
 class WheelEmulatorNode(Node):
