@@ -42,6 +42,7 @@ from driver_sim.core.speed_control import (
 )
 from driver_sim.core.vehicle_model import VehicleParams
 from driver_sim.errors import ConfigError
+from driver_sim.io.road_spec import RoadSpec
 
 __all__ = [
     'BRIDGE',
@@ -51,6 +52,7 @@ __all__ = [
     'EMULATOR',
     'GROUPS',
     'PROTOCOL',
+    'ROAD',
     'SPEED_CHOICE',
     'VEHICLE',
     'DriverSetup',
@@ -335,6 +337,12 @@ VEHICLE = ParamGroup('vehicle', _fields(VehicleParams), lambda v: VehicleParams(
                      hint='every vehicle key is required (see params/vehicle.yaml)')
 
 
+# -- road -----------------------------------------------------------------------------------
+
+#: The road_server's road (its parameters; experiment sessions' ``road:``): a RoadSpec.
+ROAD = ParamGroup('road', _fields(RoadSpec), lambda v: RoadSpec(**v))
+
+
 # -- CAN ------------------------------------------------------------------------------------
 
 _BUS_FIELDS = tuple(f.name for f in dataclasses.fields(BusConfig) if f.name != 'kwargs')
@@ -391,5 +399,5 @@ EMULATOR = ParamGroup(
                             HandParams(**{f: v[f'hand_{f}'] for f in _HAND_FIELDS})))
 
 #: Every group, by name.
-GROUPS = {g.name: g for g in (DRIVER, SPEED_CHOICE, VEHICLE, BUS, PROTOCOL, BRIDGE, DEVICE,
-                              EMULATOR)}
+GROUPS = {g.name: g for g in (DRIVER, SPEED_CHOICE, VEHICLE, ROAD, BUS, PROTOCOL, BRIDGE,
+                              DEVICE, EMULATOR)}

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from driver_sim.core.param_meta import param
 from driver_sim.core.road import Road
 from driver_sim.core.road_generators import (
     ROAD_GENERATORS,
@@ -49,17 +50,17 @@ class RoadSpec:
         Road file for ``kind: file``.
     """
 
-    kind: str = 'random'
-    seed: int = 0
-    length_m: float = 4000.0
-    width_m: float = 3.5
-    psd_magnitude: float = 5.0e-5
-    psd_exponent: float = -2.0
-    cutoff_cycles_per_m: float = 0.1
-    radius_m: float = 94.0
-    direction: int = 1
-    straight_m: float = 400.0
-    path: str = ''
+    kind: str = param('random', unit='', doc='road kind', choices=tuple(ROAD_GENERATORS))
+    seed: int = param(0, unit='-', doc='road seed (random roads, chapter-2 curve order)')
+    length_m: float = param(4000.0, unit='m', doc='length of random/straight roads')
+    width_m: float = param(3.5, unit='m', doc='lane width W (Table 5.1: 2.5 or 3.5)')
+    psd_magnitude: float = param(5.0e-5, unit='-', doc='kappa of eq. 4.24')
+    psd_exponent: float = param(-2.0, unit='-', doc='gamma of eq. 4.24')
+    cutoff_cycles_per_m: float = param(0.1, unit='cycles/m', doc='chi_cut of eq. 4.24')
+    radius_m: float = param(94.0, unit='m', doc='curve_180 radius')
+    direction: int = param(1, unit='-', doc='curve_180: 1 left, -1 right')
+    straight_m: float = param(400.0, unit='m', doc='straights of curve_180 and chapter2')
+    path: str = param('', unit='', doc='road file for kind file')
 
     def __post_init__(self) -> None:
         if self.kind not in ROAD_GENERATORS:

@@ -15,36 +15,31 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 from visualization_msgs.msg import MarkerArray
 
-from driver_sim.io.param_schema import VEHICLE
+from driver_sim.io.param_schema import ROAD, VEHICLE
 from driver_sim.io.road_spec import RoadSpec, build_road
 from driver_sim.nodes import convert
-from driver_sim.nodes.common import LATCHED_QOS, Diagnostics, declare, declare_param, run_node
+from driver_sim.nodes.common import (
+    LATCHED_QOS,
+    Diagnostics,
+    declare,
+    declare_group,
+    declare_param,
+    run_node,
+)
 from driver_sim_msgs.msg import Road as RoadMsg
 from driver_sim_msgs.msg import TrialEvent
 
 ROAD_TOPIC, MARKER_TOPIC, PATH_TOPIC, TRIAL_TOPIC = 'road', 'road_markers', 'road_path', 'trial'
-
-_DOC = {
-    'kind': 'random | curve_180 | chapter2 | straight | file', 'seed': 'road seed',
-    'length_m': 'length of random/straight roads [m]', 'width_m': 'lane width W [m]',
-    'psd_magnitude': 'kappa of eq. 4.24', 'psd_exponent': 'gamma of eq. 4.24',
-    'cutoff_cycles_per_m': 'chi_cut [cycles/m]', 'radius_m': 'curve_180 radius [m]',
-    'direction': 'curve_180: 1 left, -1 right', 'straight_m': 'straights [m]',
-    'path': 'road file for kind=file',
-}
-
 
 class RoadServerNode(Node):
     """Publish the road of the parameters, and of every trial start."""
 
     def __init__(self) -> None:
         super().__init__('road_server')
-        values = {f.name: declare(self, f.name, f.default, _DOC[f.name])
-                  for f in dataclasses.fields(RoadSpec)}
         self._vehicle_width = declare_param(self, VEHICLE['vehicle_width_m'])
         publish_now = declare(self, 'publish_on_start', True,
                               'publish the parameters\' road at start (standalone use)')
-        self._spec = RoadSpec(**values)
+        self._spec: RoadSpec = declare_group(self, ROAD)
         self._pub = self.create_publisher(RoadMsg, ROAD_TOPIC, LATCHED_QOS)
         self._markers = self.create_publisher(MarkerArray, MARKER_TOPIC, LATCHED_QOS)
         self._path = self.create_publisher(Path, PATH_TOPIC, LATCHED_QOS)

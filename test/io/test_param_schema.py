@@ -26,11 +26,13 @@ from driver_sim.io.param_schema import (
     DRIVER,
     EMULATOR,
     GROUPS,
+    ROAD,
     SPEED_CHOICE,
     VEHICLE,
     DriverSetup,
 )
 from driver_sim.io.params_file import driver_setup_from_mapping
+from driver_sim.io.road_spec import RoadSpec
 
 #: Fields that are no file key: nested dataclasses, or set only in code.
 NOT_KEYS = {(VirtualDriverParams, 'driver'), (VirtualDriverParams, 'noise'),
@@ -40,7 +42,7 @@ NOT_KEYS = {(VirtualDriverParams, 'driver'), (VirtualDriverParams, 'noise'),
             (DriverSetup, 'params')}
 DATACLASSES = (DriverParams, VirtualDriverParams, NoiseParams, SpeedChoiceParams, VehicleParams,
                BusConfig, BridgeParams, TorqueLimits, DeviceParams, ColumnParams, HandParams,
-               DriverSetup)
+               DriverSetup, RoadSpec)
 
 
 @pytest.mark.parametrize('cls', DATACLASSES, ids=lambda c: c.__name__)
@@ -59,6 +61,7 @@ def test_every_parameter_field_carries_unit_doc_and_a_range_holding_its_default(
 
 def test_every_group_takes_its_defaults_from_the_dataclasses():
     assert VEHICLE.load({}, source='-') == VehicleParams()
+    assert ROAD.load({}, source='-') == RoadSpec()
     assert BUS.load({}, source='-') == BusConfig()
     assert BRIDGE.load({}, source='-') == BridgeParams()
     assert DEVICE.load({}, source='-') == DeviceParams()

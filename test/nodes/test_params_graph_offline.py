@@ -37,11 +37,13 @@ from driver_sim.io.param_schema import (
     DRIVER,
     EMULATOR,
     PROTOCOL,
+    ROAD,
     SPEED_CHOICE,
     VEHICLE,
     ParamGroup,
 )
 from driver_sim.io.params_file import driver_mapping, driver_setup_from_mapping, params_for
+from driver_sim.io.road_spec import RoadSpec
 from driver_sim.nodes.can_bridge_emulated_node import VIRTUAL_BUS
 
 pytestmark = pytest.mark.ros
@@ -198,3 +200,17 @@ def test_the_can_nodes_declare_their_dataclasses_defaults_units_and_ranges(nodes
         c.damping_nms_per_rad, 'device_stiffness_nm_per_rad': c.stiffness_nm_per_rad,
         'device_friction_nm': c.friction_nm, 'max_angle_rad': c.max_angle_rad,
         **{f'hand_{k}': x for k, x in dataclasses.asdict(HandParams()).items()}})
+
+
+def test_road_server_and_vehicle_declare_their_dataclasses_defaults(nodes, probe):
+    nodes.start('road_server', '-p', 'publish_on_start:=false')
+    nodes.start('vehicle_dynamics', '-p', 'auto_start:=false')
+    road = _parameters(probe, 'road_server')
+    _assert_declared(road, ROAD, dataclasses.asdict(RoadSpec()))
+    width = VEHICLE['vehicle_width_m']
+    assert road['vehicle_width_m'][0] == VehicleParams().vehicle_width_m
+    assert road['vehicle_width_m'][1].description == width.description
+    vehicle = _parameters(probe, 'vehicle_dynamics')
+    _assert_declared(vehicle, VEHICLE, dataclasses.asdict(VehicleParams()))
+    period, d = vehicle['driver_period_s']
+    assert period == DriverParams().sample_period_s and '[s]' in d.description
