@@ -69,31 +69,37 @@ class VehicleDynamicsNode(Node):
         period = declare_param(self, replace(DRIVER['sample_period_s'], name='driver_period_s'))
         names = (declare(self, 'lockstep_ready_nodes', '', 'comma-separated'),
                  declare(self, 'lockstep_step_nodes', '', 'comma-separated'))
+        base = SchedulerParams()     # its defaults, under the node's parameter names
         params = SchedulerParams(
             lockstep=self._mode == 'accelerated',
-            source=declare(self, 'steer_source', 'virtual', 'human | virtual',
+            source=declare(self, 'steer_source', base.source, 'human | virtual',
                            read_only=False),
-            timeouts_s={'human': declare(self, 'steer_timeout_s', 0.02,
+            timeouts_s={'human': declare(self, 'steer_timeout_s', base.timeouts_s['human'],
                                          'wheel input stale after [s]', low=0.001, high=10.0),
-                        'virtual': declare(self, 'virtual_steer_timeout_s', 0.12,
+                        'virtual': declare(self, 'virtual_steer_timeout_s',
+                                           base.timeouts_s['virtual'],
                                            'virtual driver stale after [s]', low=0.001,
                                            high=10.0)},
-            state_every=declare(self, 'state_every_ticks', 1, 'publish vehicle_state every N '
-                                'integration steps (1 = every step; driver instants are '
-                                'always published)', low=1, high=1000),
+            state_every=declare(self, 'state_every_ticks', base.state_every,
+                                'publish vehicle_state every N integration steps (1 = every '
+                                'step; driver instants are always published)', low=1,
+                                high=1000),
             pose_every=max(1, round(rate / declare(self, 'pose_rate_hz', 50.0, 'pose rate [Hz]',
                                                    low=1.0, high=500.0))),
-            tick_on_input=declare(self, 'tick_on_input', True, 'real time, human wheel: run '
-                                  'the step a wheel frame falls in at once instead of at the '
-                                  'next timer tick'),
-            await_pedals=declare(self, 'await_pedals', False, 'accelerated free-speed trials: '
-                                 "also wait for the virtual driver's pedals at each instant"),
-            await_wheel=declare(self, 'await_wheel', True, 'real time, human source: start '
-                                'a trial only once the wheel\'s steer input is fresh'),
-            auto_start=declare(self, 'auto_start', True, 'start when a road arrives '
-                               '(standalone)'),
-            fixed_speed_mps=declare(self, 'fixed_speed_mps', 20.0, 'standalone speed [m/s]; '
-                                    '0 = pedals', low=0.0, high=100.0))
+            tick_on_input=declare(self, 'tick_on_input', base.tick_on_input,
+                                  'real time, human wheel: run the step a wheel frame falls '
+                                  'in at once instead of at the next timer tick'),
+            await_pedals=declare(self, 'await_pedals', base.await_pedals,
+                                 'accelerated free-speed trials: also wait for the virtual '
+                                 "driver's pedals at each instant"),
+            await_wheel=declare(self, 'await_wheel', base.await_wheel,
+                                'real time, human source: start a trial only once the '
+                                "wheel's steer input is fresh"),
+            auto_start=declare(self, 'auto_start', base.auto_start,
+                               'start when a road arrives (standalone)'),
+            fixed_speed_mps=declare(self, 'fixed_speed_mps', base.fixed_speed_mps,
+                                    'standalone speed [m/s]; 0 = pedals', low=0.0,
+                                    high=100.0))
         self._torque = declare(self, 'publish_torque', True, 'publish torque_demand')
         gate = LockStepGate(*(tuple(n.strip() for n in s.split(',')) for s in names))
         self._sched = VehicleScheduler(VehicleLoop(vehicle, 1.0 / rate, period), gate, params)
