@@ -92,6 +92,8 @@ class VirtualDriverParams:
         Model and LQR weights.
     loop_delay_s : float
         tau, whole steps of T between perception and action (section 3.4: 0 or 0.2 s).
+        The default 0 is the one default of driver files and the virtual_driver node;
+        the delays fitted in Table 5.3 depend on the model, so files state theirs.
     noise : NoiseParams
         Driver noise eta (section 4.1).
     noise_entry : str or None
@@ -102,8 +104,8 @@ class VirtualDriverParams:
 
     driver: DriverParams = field(default_factory=DriverParams)
     loop_delay_s: float = param(0.0, unit='s', doc='tau, whole sample periods between '
-                                'perception and action; 0: the ideal controller of chapter 3, '
-                                'the fitted drivers of Table 5.3 have 0.2', range=(0.0, 60.0))
+                                'perception and action; 0: the ideal controller of chapter 3 '
+                                '(Table 5.3 fits 0.2 s, 0.1 s for G_II)', range=(0.0, 60.0))
     noise: NoiseParams = field(default_factory=NoiseParams)
     noise_entry: str | None = param(None, unit='', doc="where the noise enters; unset: the "
                                     "model's", choices=NOISE_ENTRIES)
