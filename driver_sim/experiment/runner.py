@@ -26,6 +26,7 @@ from driver_sim.experiment.can_session import can_node_parameters, can_processes
 from driver_sim.experiment.domains import check_domain_id, claim_domain
 from driver_sim.experiment.processes import ProcessGroup, isolated_env, use_localhost_dds
 from driver_sim.experiment.session import Session, Trial
+from driver_sim.io.param_schema import DRIVER
 from driver_sim.io.params_file import params_for
 from driver_sim.provenance import git_revision
 from driver_sim.trial_info import TrialInfo
@@ -74,8 +75,9 @@ class ExperimentRunner:
         self.accelerated = session.clock_mode == 'accelerated'
         self.processes: ProcessGroup | None = None
         self.cpu_seconds: dict[str, float] = {}
-        self.period_s = float(params_for(session.driver).get('sample_period_s', 0.05)) \
-            if session.steering == 'virtual' else 0.05
+        period = DRIVER['sample_period_s'].default     # the driver's T; DriverParams' default
+        self.period_s = float(params_for(session.driver).get('sample_period_s', period)) \
+            if session.steering == 'virtual' else period
 
     # -- parameters -------------------------------------------------------------------
     def node_parameters(self) -> dict[str, dict[str, Any]]:

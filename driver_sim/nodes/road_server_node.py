@@ -13,19 +13,19 @@ import dataclasses
 
 from rclpy.node import Node
 
+from driver_sim.io.param_schema import ROAD, VEHICLE
 from driver_sim.io.road_spec import RoadSpec, build_road
 from driver_sim.nodes import convert
-from driver_sim.nodes.common import Diagnostics, declare, publisher, run_node, subscription
+from driver_sim.nodes.common import (
+    Diagnostics,
+    declare,
+    declare_group,
+    declare_param,
+    publisher,
+    run_node,
+    subscription,
+)
 from driver_sim_msgs.msg import TrialEvent
-
-_DOC = {
-    'kind': 'random | curve_180 | chapter2 | straight | file', 'seed': 'road seed',
-    'length_m': 'length of random/straight roads [m]', 'width_m': 'lane width W [m]',
-    'psd_magnitude': 'kappa of eq. 4.24', 'psd_exponent': 'gamma of eq. 4.24',
-    'cutoff_cycles_per_m': 'chi_cut [cycles/m]', 'radius_m': 'curve_180 radius [m]',
-    'direction': 'curve_180: 1 left, -1 right', 'straight_m': 'straights [m]',
-    'path': 'road file for kind=file',
-}
 
 
 class RoadServerNode(Node):
@@ -33,12 +33,10 @@ class RoadServerNode(Node):
 
     def __init__(self) -> None:
         super().__init__('road_server')
-        values = {f.name: declare(self, f.name, f.default, _DOC[f.name])
-                  for f in dataclasses.fields(RoadSpec)}
-        self._vehicle_width = declare(self, 'vehicle_width_m', 2.0, 'W_v [m]', low=0.1, high=5.0)
+        self._vehicle_width = declare_param(self, VEHICLE['vehicle_width_m'])
         publish_now = declare(self, 'publish_on_start', True,
                               'publish the parameters\' road at start (standalone use)')
-        self._spec = RoadSpec(**values)
+        self._spec: RoadSpec = declare_group(self, ROAD)
         self._pub = publisher(self, 'road', 'realtime')      # latched: mode-independent
         self._markers = publisher(self, 'road_markers', 'realtime')
         self._path = publisher(self, 'road_path', 'realtime')
