@@ -13,7 +13,15 @@ torque frame every ``1 / torque_rate_hz`` and watches the inputs. Rules:
 - no valid wheel (pedal) frame for ``wheel_timeout_s`` -> the last values are republished
   with ``stale=True`` every ``stale_period_s`` until frames come back (the counter is
   resynchronised, so a device restart is not a jump);
-- no heartbeat for ``heartbeat_timeout_s``, or a status other than 0, is a warning.
+- no heartbeat for ``heartbeat_timeout_s``, or a status other than 0, is a warning;
+- the column guard (`ColumnGuard`, a passivity observer fed by every wheel frame) trips when
+  the force feedback has generated more than ``guard_energy_j`` — the vehicle's delayed
+  spring/damper loop going unstable: zero torque with the enable bit clear, counted
+  (``guard_trips``) and an ERROR on /diagnostics, latched until no torque demand has come
+  for ``guard_rearm_s`` (the trial is over); the next demand stream starts armed.
+
+Every clock read goes through ``clock`` (default ``time.monotonic``), and `tick` runs one
+torque period, so a test can drive the bridge on its own clock (``start(periodic=False)``).
 """
 
 from __future__ import annotations
@@ -26,6 +34,7 @@ from typing import Any
 
 import can
 
+from driver_sim.can.column_guard import ColumnGuard
 from driver_sim.can.link import BusConfig, CanLink
 from driver_sim.can.periodic import PeriodicThread
 from driver_sim.can.protocol import DEVICE_GROUPS, FRAME_ERRORS, CanProtocol
@@ -37,11 +46,11 @@ __all__ = ['BRIDGE_COUNTERS', 'BridgeParams', 'CanBridge', 'PedalSample', 'Wheel
 
 #: Counters of the bridge itself (CanLink adds LINK_COUNTERS).
 BRIDGE_COUNTERS = (*FRAME_ERRORS, 'remote_frames', 'foreign_frames', 'counter_jumps',
-                   'frames_lost', 'counter_duplicates', 'stale_published')
+                   'frames_lost', 'counter_duplicates', 'stale_published', 'guard_trips')
 _LEVEL_OK, _LEVEL_WARN, _LEVEL_ERROR = 0, 1, 2
 _FAULTS = (*FRAME_ERRORS, 'remote_frames', 'foreign_frames', 'counter_jumps',
            'counter_duplicates', 'bus_errors', 'error_frames', 'handler_errors',
-           'send_failures', 'send_skipped', 'open_failures')
+           'send_failures', 'send_skipped', 'open_failures', 'guard_trips')
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,6 +71,17 @@ class BridgeParams:
         No status frame for this long -> warning [s].
     stale_period_s : float
         Republish period of stale inputs [s].
+    guard_energy_j : float
+        The column guard trips when the force feedback has generated this much energy
+        beyond what a passive spring could give back [J], > 0 (inf: no guard). 0.25 J is
+        the kinetic energy of the thesis rig's column (J = 0.04 kg m^2,
+        VehicleParams.column_inertia_kgm2) turning at 3.5 rad/s (200 deg/s), a brisk
+        steering movement; a whole 0.5 N m step response of the column holds 0.03 J.
+    guard_rearm_s : float
+        A guard trip holds until no demand came for this long [s], > 0. 1 s: far longer
+        than any gap of a running trial's demand (one every 2 ms; a stall of the host long
+        enough to trip ``torque_timeout_s`` is not the end of the trial), far shorter than
+        the pause between two trials.
     """
 
     torque_rate_hz: float = 500.0
@@ -70,15 +90,20 @@ class BridgeParams:
     wheel_timeout_s: float = 0.02
     heartbeat_timeout_s: float = 0.5
     stale_period_s: float = 0.02
+    guard_energy_j: float = 0.25
+    guard_rearm_s: float = 1.0
 
     def __post_init__(self) -> None:
         if not 1.0 <= self.torque_rate_hz <= 10000.0:
             raise ConfigError(f'torque_rate_hz must be in [1, 10000], got '
                               f'{self.torque_rate_hz!r}')
         for name in ('torque_timeout_s', 'wheel_timeout_s', 'heartbeat_timeout_s',
-                     'stale_period_s'):
+                     'stale_period_s', 'guard_rearm_s'):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(f'{name} must be > 0, got {getattr(self, name)!r}')
+        if not self.guard_energy_j > 0.0:
+            raise ConfigError(f'guard_energy_j must be > 0 (inf: no column guard), got '
+                              f'{self.guard_energy_j!r}')
 
 
 @dataclass(frozen=True, slots=True)
@@ -142,6 +167,8 @@ class CanBridge:
         Opens the bus (default ``can.Bus``).
     on_event : callable, optional
         Called with a line of text per fault or recovery.
+    clock : callable, optional
+        Monotonic time [s] of every reading (default ``time.monotonic``).
 
     Raises
     ------
@@ -153,7 +180,8 @@ class CanBridge:
                  on_wheel: Callable[[WheelSample], None],
                  on_pedals: Callable[[PedalSample], None],
                  bus_factory: Callable[[BusConfig], can.BusABC] | None = None,
-                 on_event: Callable[[str], None] | None = None) -> None:
+                 on_event: Callable[[str], None] | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         lo, hi = protocol.role_range('torque', 'torque')
         if not (lo <= -params.limits.max_torque_nm and params.limits.max_torque_nm <= hi):
             raise ConfigError(f'max_torque_nm {params.limits.max_torque_nm:g} exceeds the '
@@ -162,6 +190,7 @@ class CanBridge:
         self.protocol, self.params = protocol, params
         self._on_wheel, self._on_pedals = on_wheel, on_pedals
         self._say = on_event or (lambda _t: None)
+        self._clock = clock
         self._lock = threading.Lock()
         groups = [g for g in DEVICE_GROUPS if protocol.has(g)]
         timeouts = {'wheel': params.wheel_timeout_s, 'pedals': params.wheel_timeout_s,
@@ -173,6 +202,7 @@ class CanBridge:
         self._demand = Watchdog(params.torque_timeout_s)
         self._demand_nm = 0.0
         self._limiter = TorqueLimiter(params.limits)
+        self._guard = ColumnGuard(params.guard_energy_j, params.limits.max_torque_nm)
         self._tx_counter = 0
         self._last_tick: float | None = None
         self._wheel = WheelSample(0.0, 0.0, 0.0, 0, 0, True)
@@ -187,13 +217,20 @@ class CanBridge:
                                     on_error=lambda e: self._say(f'torque tick failed: {e}'))
 
     # -- life cycle ---------------------------------------------------------------
-    def start(self) -> None:
-        """Open the bus (or leave it to the reopen loop) and start both threads."""
-        now = time.monotonic()
+    def start(self, *, periodic: bool = True) -> None:
+        """Open the bus (or leave it to the reopen loop) and start both threads.
+
+        Parameters
+        ----------
+        periodic : bool, optional
+            Start the torque thread; False leaves the torque periods to `tick` calls.
+        """
+        now = self._clock()
         for meter in self._rates.values():
             meter.rate_hz(now)          # rates on /diagnostics count from here
         self.link.start()
-        self._loop.start()
+        if periodic:
+            self._loop.start()
 
     def close(self) -> None:
         """Stop sending, tell the motor to let go, close the bus."""
@@ -206,7 +243,7 @@ class CanBridge:
         """The torque the vehicle wants on the column [N m] (any thread)."""
         with self._lock:
             self._demand_nm = float(torque_nm)
-            self._demand.feed(time.monotonic())
+            self._demand.feed(self._clock())
 
     # -- receive thread -----------------------------------------------------------
     def _refuse(self, what: str, detail: str) -> None:
@@ -214,7 +251,7 @@ class CanBridge:
         self._say(f'refused frame ({what}): {detail}')
 
     def _on_frame(self, msg: can.Message) -> None:
-        now = time.monotonic()
+        now = self._clock()
         if msg.is_remote_frame:
             with self._lock:
                 self._refuse('remote_frames', f'id 0x{msg.arbitration_id:x}')
@@ -245,6 +282,14 @@ class CanBridge:
                 wheel = self._wheel = WheelSample(
                     v['angle'], self._rate(v, msg.timestamp or now), v.get('motor_torque', 0.0),
                     d.counter or 0, self._status, False)
+                # the torque applied over the frame interval: as the device reports it, else
+                # as sent (a frame or two earlier)
+                applied = v.get('motor_torque', self._limiter.output_nm)
+                if self._guard.on_wheel(v['angle'], applied):
+                    self.counts['guard_trips'] += 1
+                    self._say(f'column guard: the force feedback generated '
+                              f'{self._guard.generated_j:.2f} J (> {self._guard.energy_j:g} J; '
+                              'its loop is delayed beyond stability): motor torque cut')
             elif d.group == 'pedals':
                 pedals = self._pedals = PedalSample(v.get('throttle', 0.0),
                                                     v.get('brake', 0.0), False)
@@ -267,6 +312,10 @@ class CanBridge:
         return (angle - prev[1]) / (t_s - prev[0])
 
     # -- torque thread ------------------------------------------------------------
+    def tick(self, now_s: float | None = None) -> None:
+        """One torque period at `now_s` (default: the clock), as the torque thread runs it."""
+        self._tick(self._clock() if now_s is None else now_s)
+
     def _tick(self, now: float) -> None:
         stale_out: list[Any] = []
         with self._lock:
@@ -277,6 +326,10 @@ class CanBridge:
                 torque, enable = self._limiter.release(), 0.0
                 if was_active:
                     self._say('no torque demand: motor torque set to zero')
+                if self._demand.age_s(now) > self.params.guard_rearm_s:
+                    self._guard.arm()           # the stream is over; the next starts armed
+            elif self._guard.tripped:
+                torque, enable = self._limiter.release(), 0.0
             else:
                 torque, enable = self._limiter.step(self._demand_nm, dt), 1.0
             msg = self.protocol.encode('torque', {'torque': torque, 'enable': enable},
@@ -315,7 +368,7 @@ class CanBridge:
         Rates are over the time since the previous call; the level is WARN when any fault
         counter grew since then, so a fault shows for one diagnostics period at least.
         """
-        now = time.monotonic()
+        now = self._clock()
         link = self.link
         with self._lock:
             values: dict[str, Any] = dict(self.counts)
@@ -332,6 +385,8 @@ class CanBridge:
                           torque_sent_nm=round(self._limiter.output_nm, 4),
                           torque_saturated=self._limiter.saturated,
                           torque_slewed=self._limiter.slewed,
+                          guard_cut=self._guard.tripped,
+                          guard_generated_j=round(self._guard.peak_generated_j, 4),
                           device_status=self._status, motor_enabled=self._enabled)
         values.update(bus_state=link.state, interface=link.config.interface,
                       channel=link.config.channel, tick_overruns=self._loop.overruns,
@@ -345,6 +400,10 @@ class CanBridge:
             return _LEVEL_ERROR, f'CAN bus down: {link.last_error}', values
         if stale.get('wheel', False):
             return _LEVEL_ERROR, 'no wheel frames: steering input stale', values
+        if values['guard_cut']:
+            return _LEVEL_ERROR, (f'column guard cut the torque: the force feedback generated '
+                                  f'{values["guard_generated_j"]:g} J (its loop is delayed '
+                                  'beyond stability)'), values
         problems = [f'{k} +' for k in grew]
         if stale.get('pedals'):
             problems.append('pedals stale')

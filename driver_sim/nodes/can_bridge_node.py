@@ -4,10 +4,10 @@
 Topics (relative, sensor-data QoS): pub ``steer_cmd`` (SteerCommand, source HUMAN, with
 rate; ``stale`` when wheel frames stop), ``pedals`` (Pedals), ``wheel_state`` (WheelState),
 all published from the CAN receive thread as frames arrive (500 Hz) and stamped on
-arrival; sub ``torque_demand`` (TorqueDemand), sent as the torque frame at
-``torque_rate_hz`` with torque and slew limits; ``/diagnostics`` (frame rates, every error
-count, bus state). Protocol: ``mapping_file`` + its DBC (docs/can.md). The logic and the
-threads are in driver_sim.can.bridge.
+arrival; sub ``torque_demand`` (TorqueDemand, newest only), sent as the torque frame at
+``torque_rate_hz`` with torque and slew limits and the column guard; ``/diagnostics``
+(frame rates, every error count, bus state, guard trips). Protocol: ``mapping_file`` + its
+DBC (docs/can.md). The logic and the threads are in driver_sim.can.bridge.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import can
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, qos_profile_sensor_data
 
 from driver_sim.can.bridge import BridgeParams, CanBridge, PedalSample, WheelSample
 from driver_sim.can.link import BusConfig
@@ -36,6 +37,12 @@ from driver_sim_msgs.msg import Pedals, SteerCommand, TorqueDemand, WheelState
 
 STEER_TOPIC, PEDALS_TOPIC, WHEEL_TOPIC, TORQUE_TOPIC = (
     'steer_cmd', 'pedals', 'wheel_state', 'torque_demand')
+#: torque_demand: only the newest demand counts. A deeper history let a busy executor work
+#: through up to 200 stale demands in order (400 ms at 500 Hz) and so delayed the force
+#: feedback loop beyond its stability margin (issue 9: the column ran away).
+DEMAND_QOS = QoSProfile(depth=1, reliability=qos_profile_sensor_data.reliability,
+                        durability=qos_profile_sensor_data.durability,
+                        history=HistoryPolicy.KEEP_LAST)
 
 
 def declare_bridge(node: Node) -> BridgeParams:
@@ -58,7 +65,13 @@ def declare_bridge(node: Node) -> BridgeParams:
                                     'no heartbeat for this long: warning [s]', low=0.001,
                                     high=60.0),
         stale_period_s=declare(node, 'stale_period_s', 0.02,
-                               'republish period of stale inputs [s]', low=0.001, high=10.0))
+                               'republish period of stale inputs [s]', low=0.001, high=10.0),
+        guard_energy_j=declare(node, 'guard_energy_j', 0.25,
+                               'column guard: cut the torque when the force feedback has '
+                               'generated this much energy [J]', low=0.001, high=1e6),
+        guard_rearm_s=declare(node, 'guard_rearm_s', 1.0,
+                              'a guard trip holds until no torque_demand for this long [s]',
+                              low=0.001, high=3600.0))
 
 
 class CanBridgeNode(Node):
@@ -91,7 +104,7 @@ class CanBridgeNode(Node):
         self.bridge = CanBridge(protocol, params, bus, on_wheel=self._on_wheel,
                                 on_pedals=self._on_pedals, bus_factory=bus_factory,
                                 on_event=event_logger(self))
-        self.create_subscription(TorqueDemand, TORQUE_TOPIC, self._on_torque, qos)
+        self.create_subscription(TorqueDemand, TORQUE_TOPIC, self._on_torque, DEMAND_QOS)
         self.diagnostics = Diagnostics(self, 'can_bridge', self.bridge.diagnostics)
         self.bridge.start()
         self.get_logger().info(f'{bus.interface}:{bus.channel} with {protocol.source}')

@@ -1,9 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
-"""CanBridge without ROS on a real virtual bus; the test plays the wheel device."""
+"""CanBridge without ROS on a real virtual bus; the test plays the wheel device.
+
+Where timing is the subject (torque periods, watchdogs, the stale republishing, the column
+guard) the bridge runs on the test's clock: no torque thread, each period a `tick`, so the
+results are exact whatever the machine's load."""
 
 from __future__ import annotations
 
-import threading
 import time
 import uuid
 from collections.abc import Iterator
@@ -23,20 +26,48 @@ from driver_sim.errors import ConfigError
 MAPPING = Path(__file__).resolve().parents[2] / 'params' / 'can' / 'sim_wheel.yaml'
 
 
-class Harness:
-    """A bridge, what it published, and the device's end of the bus."""
+class ManualClock:
+    """A monotonic clock that moves only when the test says so."""
 
-    def __init__(self, proto: CanProtocol, **params) -> None:
+    def __init__(self) -> None:
+        self.now_s = 100.0
+
+    def __call__(self) -> float:
+        return self.now_s
+
+
+class Harness:
+    """A bridge, what it published, and the device's end of the bus.
+
+    With ``clock`` the bridge reads that clock and runs no torque thread: `tick` runs one
+    period and returns the torque frame it sent.
+    """
+
+    def __init__(self, proto: CanProtocol, clock: ManualClock | None = None, **params) -> None:
         channel = f'bridge-{uuid.uuid4().hex[:8]}'
         self.proto = proto
+        self.clock = clock
         self.device = can.Bus(interface='virtual', channel=channel)
         self.wheel: list[WheelSample] = []
         self.pedals: list[PedalSample] = []
         self.bridge = CanBridge(proto, BridgeParams(**params),
                                 BusConfig(interface='virtual', channel=channel),
-                                on_wheel=self.wheel.append, on_pedals=self.pedals.append)
-        self.bridge.start()
+                                on_wheel=self.wheel.append, on_pedals=self.pedals.append,
+                                **({} if clock is None else {'clock': clock}))
+        self.bridge.start(periodic=clock is None)
         self.counter = 0
+
+    def tick(self, at_s: float) -> dict:
+        """Move the clock to `at_s` after its start, run one period, return its frame."""
+        assert self.clock is not None
+        self.clock.now_s = 100.0 + at_s
+        self.bridge.tick()
+        while True:
+            msg = self.device.recv(5.0)
+            assert msg is not None, 'the torque frame of a tick never came'
+            d = self.proto.decode(msg.arbitration_id, msg.data)
+            if d.group == 'torque':
+                return {**d.values, 'counter': d.counter}
 
     def send(self, group: str, values: dict, counter: int | None = None) -> None:
         c = self.counter if counter is None else counter
@@ -69,6 +100,14 @@ def h(proto) -> Iterator[Harness]:
     harness.close()
 
 
+@pytest.fixture
+def hc(proto) -> Iterator[Harness]:
+    """A bridge on the test's clock."""
+    harness = Harness(proto, ManualClock())
+    yield harness
+    harness.close()
+
+
 def test_wheel_and_pedal_frames_come_out_as_si_samples(h):
     for i in range(10):
         h.send('wheel', {'angle': 0.01 * i, 'rate': 0.5, 'motor_torque': -0.2}, counter=i)
@@ -81,57 +120,44 @@ def test_wheel_and_pedal_frames_come_out_as_si_samples(h):
     assert [p for p in h.pedals if not p.stale][-1].throttle_ratio == pytest.approx(0.25)
 
 
-def test_torque_demand_goes_out_at_500_hz_with_a_rolling_counter(h):
-    stop = threading.Event()
-
-    def feed() -> None:
-        while not stop.is_set():
-            h.bridge.set_torque_demand(1.5)
-            time.sleep(0.002)
-
-    threading.Thread(target=feed, daemon=True).start()
-    try:
-        h.torque_frames(0.2)
-        frames = h.torque_frames(1.0)
-    finally:
-        stop.set()
-    assert 450 <= len(frames) <= 550
-    assert all(f['torque'] == pytest.approx(1.5) and f['enable'] == 1.0 for f in frames[-100:])
-    steps = np.diff([f['counter'] for f in frames]) % 256
-    assert set(steps) == {1}
+def test_each_torque_period_sends_the_demand_once_with_the_next_counter(hc):
+    hc.bridge.set_torque_demand(0.3)                 # at t = 0, once
+    frames = [hc.tick(0.001 + 0.002 * k) for k in range(300)]
+    # the first period ramps from zero (no time yet for the slew limit), then the demand,
+    # held until the 20 ms watchdog: zero with enable clear from 21 ms on
+    assert [f['torque'] for f in frames[:10]] == pytest.approx([0.0] + [0.3] * 9, abs=1e-3)
+    assert [f['enable'] for f in frames] == [1.0] * 10 + [0.0] * 290
+    assert [f['torque'] for f in frames[10:]] == [0.0] * 290
+    assert set(np.diff([f['counter'] for f in frames]) % 256) == {1}
 
 
-def test_no_torque_demand_for_20_ms_sends_zero_and_it_recovers(h):
-    for _ in range(50):
-        h.bridge.set_torque_demand(2.0)
-        time.sleep(0.002)
-    t_last = time.time()
-    frames = h.torque_frames(0.15)
-    last_on = max(i for i, f in enumerate(frames) if f['enable'] == 1.0)
-    zero = frames[last_on + 1:]
-    assert zero and all(f['torque'] == 0.0 and f['enable'] == 0.0 for f in zero)
-    assert 0.015 <= zero[0]['t'] - t_last <= 0.06      # 20 ms watchdog, loaded machine
-    assert h.bridge.diagnostics()[2]['torque_timeouts'] == 1
-    h.bridge.set_torque_demand(2.0)
-    frames = h.torque_frames(0.05)
-    assert any(f['enable'] == 1.0 and f['torque'] > 0.0 for f in frames)
+def test_no_torque_demand_for_20_ms_sends_zero_and_it_recovers(hc):
+    hc.bridge.set_torque_demand(2.0)                 # at t = 0
+    held = [hc.tick(0.001 + 0.002 * k) for k in range(10)]          # up to 19 ms
+    assert all(f['enable'] == 1.0 for f in held) and all(f['torque'] > 0.0 for f in held[1:])
+    cut = hc.tick(0.0201)
+    assert (cut['torque'], cut['enable']) == (0.0, 0.0)
+    assert hc.bridge.diagnostics()[2]['torque_timeouts'] == 1
+    hc.clock.now_s += 0.001
+    hc.bridge.set_torque_demand(2.0)
+    back = hc.tick(0.0231)
+    assert back['enable'] == 1.0 and 0.0 < back['torque'] <= 300.0 * 0.003 + 1e-3  # slewed
 
 
 def test_torque_is_limited_and_slewed(proto):
-    h = Harness(proto, limits=TorqueLimits(max_torque_nm=3.0, max_slew_nmps=100.0),
-                torque_timeout_s=1.0)
+    hc = Harness(proto, ManualClock(), limits=TorqueLimits(max_torque_nm=3.0,
+                                                           max_slew_nmps=100.0),
+                 torque_timeout_s=1.0)
     try:
-        h.bridge.set_torque_demand(50.0)
-        frames = h.torque_frames(0.12)
-        on = [f for f in frames if f['enable']]
-        torques = [f['torque'] for f in on]
-        assert max(torques) == pytest.approx(3.0, abs=1e-3)
-        assert np.max(np.diff(torques)) <= 100.0 * 0.002 * 5 + 1e-3   # caught-up ticks
-        assert torques[0] <= 100.0 * 0.002 * 5 + 1e-3
-        reached = next(f['t'] for f in on if f['torque'] >= 3.0 - 1e-3)
-        assert reached - on[0]['t'] >= 0.025              # 3 N m at 100 N m/s: 30 ms
+        hc.bridge.set_torque_demand(50.0)
+        hc.tick(0.0)                                 # the first period ramps from zero
+        torques = [hc.tick(0.002 * k)['torque'] for k in range(1, 21)]
+        # 100 N m/s over 2 ms periods: 0.2 N m a period, up to the 3 N m limit at 30 ms
+        assert torques == pytest.approx([min(0.2 * k, 3.0) for k in range(1, 21)], abs=2e-3)
+        v = hc.bridge.diagnostics()[2]
+        assert v['torque_saturated'] == 21 and v['torque_slewed'] >= 15
     finally:
-        h.close()
+        hc.close()
 
 
 def test_max_torque_beyond_the_dbc_range_is_refused(proto):
@@ -141,21 +167,74 @@ def test_max_torque_beyond_the_dbc_range_is_refused(proto):
                   on_pedals=print)
 
 
-def test_silent_wheel_is_published_stale_then_recovers(h):
-    h.send('wheel', {'angle': 0.2})
-    h.send('pedals', {'throttle': 0.5})
-    wait_until(lambda: any(not w.stale for w in h.wheel), what='fresh')
-    n = len(h.wheel)
-    time.sleep(0.2)
-    stale = [w for w in h.wheel[n:] if w.stale]
-    assert 3 <= len(stale) <= 12                      # every 20 ms after 20 ms of silence
+def test_silent_wheel_is_published_stale_then_recovers(hc):
+    hc.send('wheel', {'angle': 0.2})                  # at t = 0
+    hc.send('pedals', {'throttle': 0.5})
+    wait_until(lambda: any(not w.stale for w in hc.wheel) and hc.pedals, what='fresh')
+    n = len(hc.wheel)
+    for k in range(67):                 # 0.2 s of 3 ms periods, 1 ms past each deadline
+        hc.tick(0.001 + 0.003 * k)
+    stale = hc.wheel[n:]
+    # stale at 22 ms (20 ms watchdog), then every stale_period_s = 20 ms: 43, 64, ... 190 ms
+    assert len(stale) == 9 and all(w.stale for w in stale)
     assert all(w.angle_rad == pytest.approx(0.2, abs=1e-4) for w in stale)   # held
-    assert any(p.stale for p in h.pedals)
-    level, message, values = h.bridge.diagnostics()
+    assert any(p.stale for p in hc.pedals)
+    level, message, values = hc.bridge.diagnostics()
     assert level == 2 and 'stale' in message and values['wheel_stale']
-    h.send('wheel', {'angle': 0.3}, counter=77)      # any counter after a silence
-    wait_until(lambda: not h.wheel[-1].stale, what='recovery')
-    assert h.bridge.diagnostics()[2]['counter_jumps'] == 0
+    assert values['wheel_timeouts'] == 1 and values['stale_published'] == 18   # and pedals
+    hc.send('wheel', {'angle': 0.3}, counter=77)      # any counter after a silence
+    wait_until(lambda: not hc.wheel[-1].stale, what='recovery')
+    assert hc.bridge.diagnostics()[2]['counter_jumps'] == 0
+
+
+def _guarded(hc: Harness, angles: np.ndarray, torque_nm: float) -> None:
+    """Wheel frames of the column at `angles` under `torque_nm`, each handled in turn."""
+    n = len(hc.wheel)
+    for a in angles:
+        hc.send('wheel', {'angle': float(a), 'rate': 0.0, 'motor_torque': torque_nm})
+    wait_until(lambda: len(hc.wheel) >= n + len(angles), what='the wheel frames handled')
+
+
+def test_column_guard_cuts_a_force_feedback_that_pumps_energy_in(hc):
+    """The motor pushing the column along (1 N m over 0.3 rad = 0.3 J > 0.25 J) is no
+    passive spring: zero torque with enable clear, counted, ERROR, until the demand stops."""
+    hc.bridge.set_torque_demand(1.0)
+    assert hc.tick(0.002)['enable'] == 1.0
+    _guarded(hc, np.linspace(0.0, 0.18, 10), 1.0)    # 0.18 J: not yet
+    assert hc.tick(0.004)['enable'] == 1.0 and hc.bridge.counts['guard_trips'] == 0
+    hc.bridge.set_torque_demand(1.0)
+    _guarded(hc, np.linspace(0.2, 0.3, 6), 1.0)      # 0.26 J at 0.26 rad: trips
+    assert hc.bridge.counts['guard_trips'] == 1
+    hc.bridge.set_torque_demand(1.0)                 # the vehicle goes on demanding
+    cut = hc.tick(0.006)
+    assert (cut['torque'], cut['enable']) == (0.0, 0.0)
+    level, message, values = hc.bridge.diagnostics()
+    assert level == 2 and 'column guard' in message
+    assert values['guard_cut'] and values['guard_trips'] == 1
+    assert values['guard_generated_j'] == pytest.approx(0.3, abs=1e-3)
+    hc.bridge.set_torque_demand(1.0)
+    assert hc.tick(0.02)['enable'] == 0.0            # latched while the demand flows
+    assert hc.tick(0.5)['enable'] == 0.0             # and over a stall of the demand
+    hc.bridge.set_torque_demand(1.0)
+    assert hc.tick(0.502)['enable'] == 0.0
+    assert hc.bridge.diagnostics()[2]['guard_cut']
+    assert hc.tick(1.6)['enable'] == 0.0             # no demand for guard_rearm_s: re-armed
+    hc.bridge.set_torque_demand(1.0)                 # the next trial's demand
+    again = hc.tick(1.602)
+    assert again['enable'] == 1.0 and again['torque'] > 0.0
+    assert not hc.bridge.diagnostics()[2]['guard_cut']
+
+
+def test_column_guard_lets_a_spring_return_the_column(hc):
+    """A 15 N m/rad spring letting a column held at 1 rad go gives back 7.5 J: passive."""
+    hc.bridge.set_torque_demand(-15.0)
+    hc.tick(0.002)
+    for k, chunk in enumerate(np.array_split(np.linspace(1.0, 0.0, 100), 10)):
+        for a in chunk:
+            _guarded(hc, np.array([a]), -15.0 * float(a))
+        hc.bridge.set_torque_demand(-15.0)
+        assert hc.tick(0.004 + 0.002 * k)['enable'] == 1.0
+    assert hc.bridge.counts['guard_trips'] == 0
 
 
 def test_bad_frames_are_refused_and_counted(h):
