@@ -6,6 +6,9 @@ integrates the column (`emulator.WheelEmulator`) under the last demanded motor t
 sends the wheel state and pedal frames, and a heartbeat at the DBC's cycle time. Without a
 valid torque frame for ``torque_timeout_s``, or with the enable bit clear, the motor
 applies no torque. Faulty torque frames are counted and ignored, like a real controller.
+
+Every clock read goes through ``clock`` (default ``time.monotonic``), and `tick` runs one
+period, so a test can drive the device on its own clock (``start(periodic=False)``).
 """
 
 from __future__ import annotations
@@ -82,13 +85,17 @@ class WheelDevice:
         Opens the bus (default ``can.Bus``).
     on_event : callable, optional
         Called with a line of text on faults.
+    clock : callable, optional
+        Monotonic time [s] of every reading (default ``time.monotonic``).
     """
 
     def __init__(self, protocol: CanProtocol, emulator: WheelEmulator, params: DeviceParams,
                  bus: BusConfig, *, bus_factory: Callable[[BusConfig], can.BusABC] | None = None,
-                 on_event: Callable[[str], None] | None = None) -> None:
+                 on_event: Callable[[str], None] | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         self.protocol, self.emulator, self.params = protocol, emulator, params
         self._say = on_event or (lambda _t: None)
+        self._clock = clock
         self._lock = threading.Lock()
         self._period = 1.0 / params.rate_hz
         beat = ((params.heartbeat_period_s or protocol.cycle_time_s('status'))
@@ -112,13 +119,20 @@ class WheelDevice:
         self._loop = PeriodicThread(self._period, self._tick, name='wheel-device',
                                     on_error=lambda e: self._say(f'device tick failed: {e}'))
 
-    def start(self) -> None:
-        """Open the bus and start the loop."""
-        now = time.monotonic()
+    def start(self, *, periodic: bool = True) -> None:
+        """Open the bus and start the loop.
+
+        Parameters
+        ----------
+        periodic : bool, optional
+            Start the 500 Hz thread; False leaves the periods to `tick` calls.
+        """
+        now = self._clock()
         self._rx_rate.rate_hz(now)
         self._tx_rate.rate_hz(now)
         self.link.start()
-        self._loop.start()
+        if periodic:
+            self._loop.start()
 
     def close(self) -> None:
         """Stop the loop and close the bus."""
@@ -158,9 +172,13 @@ class WheelDevice:
             self._rx_rate.tick()
             self._demand = d.values.get('torque', 0.0)
             self._enable = bool(d.values.get('enable', 1.0))
-            self._watchdog.feed(time.monotonic())
+            self._watchdog.feed(self._clock())
 
     # -- the 500 Hz loop ----------------------------------------------------------
+    def tick(self, now_s: float | None = None) -> None:
+        """One period at `now_s` (default: the clock), as the device's thread runs it."""
+        self._tick(self._clock() if now_s is None else now_s)
+
     def _tick(self, now: float) -> None:
         with self._lock:
             dt = self._period if self._last_tick is None else min(now - self._last_tick,
@@ -216,7 +234,7 @@ class WheelDevice:
 
     def stats(self) -> dict[str, Any]:
         """Counters of the device and its link, with rates since the previous call."""
-        now = time.monotonic()
+        now = self._clock()
         with self._lock:
             out: dict[str, Any] = dict(self.counts)
             out['torque_timeouts'] = self._watchdog.timeouts

@@ -1,9 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The emulated wheel device on a real virtual bus; the test plays the host."""
+"""The emulated wheel device on a real virtual bus; the test plays the host.
+
+The device runs on the test's clock (no device thread; each period a `tick`), so the
+mechanics, the heartbeat and the torque watchdog are exact whatever the machine's load.
+One smoke test runs the real 500 Hz thread."""
 
 from __future__ import annotations
 
-import threading
 import time
 import uuid
 from collections.abc import Iterator
@@ -12,6 +15,7 @@ from pathlib import Path
 import can
 import numpy as np
 import pytest
+from test_can_link import wait_until
 
 from driver_sim.can.device import DeviceParams, WheelDevice
 from driver_sim.can.emulator import ColumnParams, HandParams, WheelEmulator
@@ -27,57 +31,69 @@ def proto() -> CanProtocol:
     return load_protocol(MAPPING)
 
 
-class Host:
-    """The host's end of the bus and a device on the same channel."""
+PERIOD_S = 0.002
 
-    def __init__(self, proto: CanProtocol, hand: HandParams | None = None) -> None:
+
+class ManualClock:
+    """A monotonic clock that moves only when the test says so."""
+
+    def __init__(self) -> None:
+        self.now_s = 100.0
+
+    def __call__(self) -> float:
+        return self.now_s
+
+
+class Host:
+    """The host's end of the bus and a device on the same channel, on the test's clock
+    (`periodic`: on its own 500 Hz thread instead)."""
+
+    def __init__(self, proto: CanProtocol, hand: HandParams | None = None, *,
+                 periodic: bool = False) -> None:
         channel = f'dev-{uuid.uuid4().hex[:8]}'
         self.proto = proto
+        self.clock = ManualClock()
         self.bus = can.Bus(interface='virtual', channel=channel)
         self.device = WheelDevice(proto, WheelEmulator(ColumnParams(inertia_kgm2=J),
                                                        hand or HandParams()),
                                   DeviceParams(throttle_ratio=0.2),
-                                  BusConfig(interface='virtual', channel=channel))
+                                  BusConfig(interface='virtual', channel=channel),
+                                  **({} if periodic else {'clock': self.clock}))
         self.device.record()
-        self.device.start()
-        self._stop = threading.Event()
-        self._sender: threading.Thread | None = None
+        self.device.start(periodic=periodic)
         self.counter = 0
+        self.t_s = 0.0
 
-    def drive(self, torque_nm: float, enable: float = 1.0) -> None:
-        """Send torque frames at 500 Hz from a thread until stop()."""
-        self.stop()
-        self._stop.clear()
+    def torque(self, torque_nm: float, enable: float = 1.0) -> None:
+        """One torque frame, handled by the device before this returns."""
+        n = self.device.counts['torque_frames']
+        self.bus.send(self.proto.encode('torque', {'torque': torque_nm, 'enable': enable},
+                                        counter=self.counter))
+        self.counter += 1
+        wait_until(lambda: self.device.counts['torque_frames'] > n, what='the torque frame')
 
-        def run() -> None:
-            due = time.monotonic()
-            while not self._stop.is_set():
-                self.bus.send(self.proto.encode('torque', {'torque': torque_nm,
-                                                           'enable': enable},
-                                                counter=self.counter))
-                self.counter += 1
-                due += 0.002
-                time.sleep(max(due - time.monotonic(), 0.0))
-        self._sender = threading.Thread(target=run, daemon=True)
-        self._sender.start()
+    def run(self, periods: int, torque_nm: float | None = None, enable: float = 1.0,
+            ) -> dict[str, list]:
+        """`periods` device periods, each after a torque frame (None: no frame); returns
+        the frames the device sent meanwhile."""
+        for _ in range(periods):
+            if torque_nm is not None:
+                self.torque(torque_nm, enable)
+            self.t_s += PERIOD_S
+            self.clock.now_s = 100.0 + self.t_s
+            self.device.tick()
+        return self.received()
 
-    def stop(self) -> None:
-        self._stop.set()
-        if self._sender is not None:
-            self._sender.join()
-
-    def received(self, duration_s: float) -> dict[str, list]:
+    def received(self) -> dict[str, list]:
+        """Every frame the device has sent so far and this end has not read (they are on
+        this bus's queue once `tick` returns)."""
         out: dict[str, list] = {'wheel': [], 'pedals': [], 'status': []}
-        end = time.monotonic() + duration_s
-        while time.monotonic() < end:
-            msg = self.bus.recv(0.01)
-            if msg is not None:
-                d = self.proto.decode(msg.arbitration_id, msg.data)
-                out[d.group].append(d)
+        while (msg := self.bus.recv(0.0)) is not None:
+            d = self.proto.decode(msg.arbitration_id, msg.data)
+            out[d.group].append(d)
         return out
 
     def close(self) -> None:
-        self.stop()
         self.device.close()
         self.bus.shutdown()
 
@@ -89,40 +105,47 @@ def host(proto) -> Iterator[Host]:
     h.close()
 
 
-def test_device_sends_state_and_pedals_at_500_hz_and_a_10_hz_heartbeat(host):
-    host.received(0.1)
-    got = host.received(1.0)
-    assert 450 <= len(got['wheel']) <= 550 and 450 <= len(got['pedals']) <= 550
-    assert 8 <= len(got['status']) <= 12
+def test_device_sends_state_and_pedals_every_period_and_a_10_hz_heartbeat(host):
+    got = host.run(500)                               # 1 s of device time
+    assert len(got['wheel']) == 500 and len(got['pedals']) == 500
+    assert len(got['status']) == 10                   # the DBC's 100 ms cycle time
     assert set(np.diff([d.counter for d in got['wheel']]) % 256) == {1}
     assert got['pedals'][-1].values['throttle'] == pytest.approx(0.2)
     assert all(d.ok for frames in got.values() for d in frames)
+    assert host.device.snapshot()['t_s'] == pytest.approx(1.0)
+
+
+def test_device_thread_runs_near_its_rate(proto):
+    """A real-time smoke test: >= 50 % of 500 Hz on a loaded 2-core machine."""
+    h = Host(proto, periodic=True)
+    try:
+        wait_until(lambda: h.device.snapshot()['t_s'] > 0.1, 10.0, 'the device running')
+        t0, k0 = time.monotonic(), h.device._loop.ticks
+        wait_until(lambda: time.monotonic() - t0 >= 1.0, 5.0, 'a second')
+        ticks = h.device._loop.ticks - k0
+        assert 250 <= ticks <= 550
+    finally:
+        h.close()
 
 
 def test_torque_frames_turn_the_hands_off_column_as_t_over_j(host):
-    host.drive(0.05)
-    time.sleep(0.3)
-    host.stop()
+    host.run(150, 0.05)                               # 0.3 s under 0.05 N m from rest
     tr = host.device.trace()
-    on = np.flatnonzero(tr['motor_torque_nm'] != 0.0)
-    t = tr['t_s'][on] - tr['t_s'][on[0] - 1]            # the first tick under torque
-    i = np.searchsorted(t, 0.2)
-    expected = 0.05 * t[i] ** 2 / (2 * J)
-    assert tr['angle_rad'][on[i]] == pytest.approx(expected, rel=0.05)
+    assert tr['motor_torque_nm'].tolist() == [0.05] * 150
+    t = tr['t_s']
+    assert tr['angle_rad'][99] == pytest.approx(0.05 * t[99] ** 2 / (2 * J), rel=0.01)
 
 
 def test_motor_lets_go_without_torque_frames_or_with_enable_clear(host):
-    host.drive(0.05)
-    time.sleep(0.1)
-    host.stop()
-    time.sleep(0.1)
+    host.run(50, 0.05)                                # the last frame at 98 ms
+    host.t_s += 0.001                                 # then periods at 103, 105, ... ms
+    host.run(20)                                      # silent host: 20 ms watchdog
     tr = host.device.trace()
-    assert tr['motor_torque_nm'][-10:].tolist() == [0.0] * 10
+    assert tr['motor_torque_nm'][50:].tolist() == [0.05] * 8 + [0.0] * 12   # off at 119 ms
     assert host.device.stats()['torque_timeouts'] == 1
-    host.drive(0.05, enable=0.0)
-    time.sleep(0.1)
-    assert host.device.snapshot()['motor_torque_nm'] == 0.0
-    assert host.device.stats()['torque_frames'] > 50
+    host.run(50, 0.05, enable=0.0)
+    assert host.device.trace()['motor_torque_nm'][-50:].tolist() == [0.0] * 50
+    assert host.device.stats()['torque_frames'] == 100
 
 
 def test_bad_torque_frames_are_counted_and_ignored(host, proto):
@@ -131,24 +154,19 @@ def test_bad_torque_frames_are_counted_and_ignored(host, proto):
     host.bus.send(proto.encode('torque', {'torque': 1.0}, counter=5))
     host.bus.send(proto.encode('torque', {'torque': 1.0}, counter=9))
     host.bus.send(proto.encode('wheel', {'angle': 1.0}))
-    time.sleep(0.1)
-    s = host.device.stats()
-    assert (s['wrong_length'], s['counter_duplicates'], s['counter_jumps'], s['frames_lost'],
-            s['foreign_frames'], s['torque_frames']) == (1, 1, 1, 3, 1, 2)
+
+    def counted() -> tuple[int, ...]:
+        s = host.device.stats()
+        return (s['wrong_length'], s['counter_duplicates'], s['counter_jumps'],
+                s['frames_lost'], s['foreign_frames'], s['torque_frames'])
+    wait_until(lambda: counted()[4] == 1, what='the last frame handled')
+    assert counted() == (1, 1, 1, 3, 1, 2)
 
 
 def test_scripted_hand_angle_appears_in_the_wheel_frames(proto):
     h = Host(proto, HandParams(mode='angle', profile='step', amplitude=0.4))
     try:
-        # 0.6 s of the device's own time (on a loaded machine it runs behind the wall
-        # clock), then the newest frame: drain what queued meanwhile.
-        deadline = time.monotonic() + 10.0
-        while h.device.snapshot()['t_s'] < 0.6:
-            assert time.monotonic() < deadline, 'the device did not run 0.6 s in 10 s'
-            time.sleep(0.01)
-        while h.bus.recv(0.0) is not None:
-            pass
-        last = h.received(0.05)['wheel'][-1]
+        last = h.run(300)['wheel'][-1]                # 0.6 s of device time
         assert last.values['angle'] == pytest.approx(0.4, abs=0.01)
     finally:
         h.close()
