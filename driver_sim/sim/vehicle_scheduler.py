@@ -137,6 +137,7 @@ class VehicleScheduler:
         self._rt_start: TrialSetup | None = None    # real time: start at the next tick
         self._awaiting: set[str] = set()             # lock-step: inputs not yet in
         self._last_input_s: float | None = None
+        self._last_steer = (0.0, 0.0)               # the active source's, for a gated start
         self._held_by_wheel = False                  # the last start try waited for it
         self.stats = {'ticks': 0, 'overruns': 0, 'stale_ticks': 0, 'refused_steer': 0,
                       'stale_pedals': 0, 'trials': 0}
@@ -151,6 +152,7 @@ class VehicleScheduler:
         if stale:       # the source lost its own input: keep holding the last angle
             return []
         self.loop.set_steer(angle_rad, rate_radps)
+        self._last_steer = (angle_rad, rate_radps)
         self._last_input_s = now_s
         if self._pending is not None:          # the trial may have waited for the wheel
             return self._try_start(now_s)
@@ -295,9 +297,12 @@ class VehicleScheduler:
         """
         if self._rt_start is not None:
             p, self._rt_start = self._rt_start, None
-            return [self._output(self.loop.start(
+            first = self.loop.start(
                 TrialSetup(p.index, now_s, p.speed_mps, p.initial_speed_mps, p.duration_s),
-                self._roads[p.index]), now_s)]
+                self._roads[p.index])
+            if self._wheel_gated:      # it started on the wheel: steer with it from tick 1
+                self.loop.set_steer(*self._last_steer)
+            return [self._output(first, now_s)]
         return self._catch_up(now_s, early=False)
 
     def _catch_up(self, now_s: float, *, early: bool) -> list[Output]:

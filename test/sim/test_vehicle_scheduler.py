@@ -110,6 +110,18 @@ def test_a_human_steered_real_time_trial_waits_for_a_live_wheel():
     assert [o.tick.tick for o in out] == [1] and out[0].tick.steer_rad == 0.2
 
 
+def test_the_wheel_angle_a_trial_started_on_steers_its_first_steps():
+    """Not the loop's reset 0: without another frame the timer's step 1 holds the wheel's."""
+    s = _scheduler(lockstep=False, source='human')
+    _start(s)
+    s.on_steer('human', 0.2, 0.1, stamp_s=0.0, stale=False, now_s=100.3)
+    (first,) = s.on_timer(100.3 + 0.5 * H)
+    out = s.on_timer(100.3 + 2.5 * H)              # the frames stopped: the timer steps
+    assert first.tick.tick == 0 and out[0].tick.tick == 1
+    assert [o.tick.steer_rad for o in out] == [0.2] * len(out)
+    assert s.loop.steer_rate_radps == 0.1
+
+
 def test_a_wheel_silent_longer_than_its_timeout_holds_the_start():
     s = _scheduler(lockstep=False, source='human')
     s.on_steer('human', 0.0, 0.0, stamp_s=0.0, stale=False, now_s=99.0)   # then silent
