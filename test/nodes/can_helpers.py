@@ -105,7 +105,11 @@ def diag_value(diags: list[DiagnosticArray], name: str, key: str) -> float:
 
 
 class ScriptedDevice:
-    """The test's wheel device: frames from a thread at 500 Hz on a real virtual bus."""
+    """The test's wheel device: frames from a thread (500 Hz) on a real virtual bus.
+
+    The thread *paces* the frames (it sleeps to the next period); `start` with ``count``
+    sends that many and stops, and `wait_sent` waits for them.
+    """
 
     def __init__(self, channel: str, proto: CanProtocol) -> None:
         self.proto = proto
@@ -121,12 +125,13 @@ class ScriptedDevice:
         c = self.counter if counter is None else counter
         self.bus.send(self.proto.encode(group, values, counter=c))
 
-    def start(self) -> None:
+    def start(self, *, period_s: float = 0.002, count: int | None = None) -> None:
         self._stop.clear()
+        end = None if count is None else self.counter + count
 
         def run() -> None:
             due = time.monotonic()
-            while not self._stop.is_set():
+            while not self._stop.is_set() and (end is None or self.counter < end):
                 a = self.angle(self.counter)
                 self.send('wheel', {'angle': a, 'rate': 0.25, 'motor_torque': 0.0})
                 self.send('pedals', {'throttle': 0.3, 'brake': 0.1})
@@ -135,10 +140,16 @@ class ScriptedDevice:
                               counter=self.counter // 50)
                 self.sent.append(a)
                 self.counter += 1
-                due += 0.002
-                time.sleep(max(due - time.monotonic(), 0.0))
+                due += period_s
+                time.sleep(max(due - time.monotonic(), 0.0))       # paces the sender
         self._thread = threading.Thread(target=run, daemon=True)
         self._thread.start()
+
+    def wait_sent(self, timeout_s: float = 60.0) -> None:
+        """Wait for a `start` with ``count`` to have sent all its frames."""
+        assert self._thread is not None
+        self._thread.join(timeout_s)
+        assert not self._thread.is_alive(), f'the device did not send its frames in {timeout_s} s'
 
     def stop(self) -> None:
         self._stop.set()
