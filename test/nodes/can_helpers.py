@@ -108,7 +108,7 @@ class ScriptedDevice:
     """The test's wheel device: frames from a thread (500 Hz) on a real virtual bus.
 
     The thread *paces* the frames (it sleeps to the next period); `start` with ``count``
-    sends that many and stops, and `wait_sent` waits for them.
+    sends that many and stops (`sending` turns False).
     """
 
     def __init__(self, channel: str, proto: CanProtocol) -> None:
@@ -145,11 +145,10 @@ class ScriptedDevice:
         self._thread = threading.Thread(target=run, daemon=True)
         self._thread.start()
 
-    def wait_sent(self, timeout_s: float = 60.0) -> None:
-        """Wait for a `start` with ``count`` to have sent all its frames."""
-        assert self._thread is not None
-        self._thread.join(timeout_s)
-        assert not self._thread.is_alive(), f'the device did not send its frames in {timeout_s} s'
+    @property
+    def sending(self) -> bool:
+        """The sender thread is running."""
+        return self._thread is not None and self._thread.is_alive()
 
     def stop(self) -> None:
         self._stop.set()

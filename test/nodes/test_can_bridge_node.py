@@ -83,7 +83,7 @@ def test_every_wheel_frame_becomes_steer_cmd_pedals_and_wheel_state_in_order(pro
         probe.spin_until(lambda: diag_value(diags, 'can_bridge', 'wheel_frames') > 50, 10.0,
                          '/diagnostics while the wheel sends')
         assert diag(diags, 'can_bridge')[0] == 0
-        device.wait_sent()
+        probe.spin_until(lambda: not device.sending, 60.0, f'the device sending {n} frames')
         probe.spin_until(lambda: diag_value(diags, 'can_bridge', 'wheel_frames') == n
                          and diag_value(diags, 'can_bridge', 'pedals_frames') == n, 10.0,
                          f'all {n} frames counted on /diagnostics')
