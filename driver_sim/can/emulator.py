@@ -19,7 +19,8 @@ Coulomb friction. The hand is one of
             ``e = delta_t - delta``, saturated at ``max_torque_nm``.
 
 `column_step_response` is the closed form of ``J x'' + c x' + k x = T`` from rest, to test
-the emulator, the bridge and the vehicle's force feedback against.
+the emulator, the bridge and the vehicle's force feedback against; `fit_loop_delay_s` reads
+off a device trace how late the force feedback came back.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ __all__ = [
     'HandParams',
     'WheelEmulator',
     'column_step_response',
+    'fit_loop_delay_s',
     'hand_profile',
 ]
 
@@ -309,3 +311,34 @@ def column_step_response(t_s: npt.ArrayLike, *, torque_nm: float, inertia_kgm2: 
         angle = x_ss * (1.0 + (r2 * np.exp(r1 * t) - r1 * np.exp(r2 * t)) / (r1 - r2))
         rate = x_ss * r1 * r2 * (np.exp(r1 * t) - np.exp(r2 * t)) / (r1 - r2)
     return angle, rate
+
+
+def fit_loop_delay_s(t_s: npt.ArrayLike, angle_rad: npt.ArrayLike, rate_radps: npt.ArrayLike,
+                     motor_torque_nm: npt.ArrayLike, *, stiffness_nm_per_rad: float,
+                     damping_nms_per_rad: float, max_lag: int = 300) -> float:
+    """The delay after which the motor applied ``-(k x + c x')`` of the column's own state.
+
+    Parameters
+    ----------
+    t_s, angle_rad, rate_radps, motor_torque_nm : (n,) array_like
+        A device trace (`WheelDevice.trace`), one row per device period.
+    stiffness_nm_per_rad, damping_nms_per_rad : float
+        k (K_col) and c (lambda_col) of the force feedback.
+    max_lag : int, optional
+        Longest lag tried [device periods].
+
+    Returns
+    -------
+    float
+        The lag with the least squared torque error, times the median device period [s];
+        nan for a trace of fewer than 2 periods.
+    """
+    t = np.asarray(t_s, dtype=float)
+    law = -(stiffness_nm_per_rad * np.asarray(angle_rad, dtype=float)
+            + damping_nms_per_rad * np.asarray(rate_radps, dtype=float))
+    torque = np.asarray(motor_torque_nm, dtype=float)
+    if t.size < 2:
+        return math.nan
+    errors = [float(np.mean((torque[lag:] - law[:law.size - lag]) ** 2))
+              for lag in range(min(max_lag, t.size - 1))]
+    return float(np.argmin(errors)) * float(np.median(np.diff(t)))
