@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.duration import Duration
 from ros_helpers import PARAMS
 
 from driver_sim.core.road_generators import straight_road
@@ -19,6 +20,15 @@ from driver_sim_msgs.msg import Road, StepAck, TrialEvent
 
 pytestmark = pytest.mark.ros
 NODES = ('lateral_error_monitor', 'virtual_driver')
+
+
+def _reports(diags: list[DiagnosticArray], name: str) -> int:
+    return sum(1 for a in diags for st in a.status if st.name == name)
+
+
+def _message(diags: list[DiagnosticArray], name: str) -> str | None:
+    msgs = [st.message for a in diags for st in a.status if st.name == name]
+    return msgs[-1] if msgs else None
 
 
 def test_ready_needs_both_the_road_and_the_start_event(nodes, probe):
@@ -33,7 +43,14 @@ def test_ready_needs_both_the_road_and_the_start_event(nodes, probe):
                                   vehicle_width_m=2.0, t_s=0.0))
     up = lambda: {s.name for a in diags for s in a.status} >= set(NODES)  # noqa: E731
     probe.spin_until(up, 30.0, 'both nodes up')
-    probe.spin_for(1.0)                               # the road is theirs by now
+    # the road is theirs: both readers acknowledged it, the monitor reports its trial, and
+    # each node has sent two more reports (from the executor that handles the road) since
+    probe.spin_until(lambda: road.get_subscription_count() >= 2, 30.0, 'both on the road')
+    assert road.wait_for_all_acked(Duration(seconds=30))
+    seen = {n: _reports(diags, n) for n in NODES}
+    probe.spin_until(lambda: all(_reports(diags, n) >= seen[n] + 2 for n in NODES)
+                     and _message(diags, 'lateral_error_monitor') == 'trial 4', 30.0,
+                     'both nodes past the road')
     ready = lambda: {a.node_name for a in acks if a.status == 'ready'  # noqa: E731
                      and a.trial_index == 4}
     assert ready() == set()
