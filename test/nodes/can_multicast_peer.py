@@ -39,7 +39,9 @@ def main() -> None:
         nodes.start('wheel_emulator', *bus, '-p', 'hand_mode:=angle', '-p',
                     'hand_profile:=sine', '-p', 'hand_amplitude:=0.2', '-p',
                     'hand_frequency_hz:=1.0')
-        nodes.start('can_bridge', *bus)
+        # the stand-in demands a constant torque, no centring spring: against the sine hand
+        # it does work the column guard would rightly cut (test_can_column_guard.py)
+        nodes.start('can_bridge', *bus, '-p', 'guard_energy_j:=1000000.0')
         pub = probe.node.create_publisher(TorqueDemand, 'torque_demand',
                                           stream_qos('realtime'))
         stop = threading.Event()
@@ -63,7 +65,7 @@ def main() -> None:
         stop.set()
         out = {'steer_hz': len(fresh) / (t1 - t0),
                'angle_min': min(angles), 'angle_max': max(angles),
-               'motor_torque_nm': wheel[-1].motor_torque_nm,
+               'motor_torque_nm': max(w.motor_torque_nm for w in wheel),
                'bridge_start': start['can_bridge'], 'emulator_start': start['wheel_emulator'],
                'bridge': diag(diags, 'can_bridge')[2],
                'emulator': diag(diags, 'wheel_emulator')[2]}
