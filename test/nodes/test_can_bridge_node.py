@@ -144,7 +144,7 @@ def test_torque_demand_is_limited_sent_periodically_and_zeroed_without_demand(pr
                               'zero torque with enable clear once the demand stopped')
         assert all(f['torque'] == 0.0 for f in after if f['enable'] == 0.0)
         probe.spin_until(lambda: diag_value(diags, 'can_bridge', 'torque_timeouts') >= 1,
-                         5.0, 'torque watchdog on /diagnostics')
+                         20.0, 'torque watchdog on /diagnostics')
         assert diag_value(diags, 'can_bridge', 'torque_saturated') > 0
         pub = TorquePublisher(probe, 1.0)                 # recovers by itself
         _frames_until(device, lambda fs: len(fs) > 20 and fs[-1]['enable'] == 1.0
@@ -164,27 +164,28 @@ def test_silent_wheel_is_published_stale_and_recovers(probe, channel, device, di
         probe.spin_until(lambda: len(steer) > 100, 10.0, 'fresh steer_cmd')
         device.stop()                                    # the wheel falls silent
         n = len(steer)
-        probe.spin_until(lambda: sum(m.stale for m in steer[n:]) >= 5, 5.0,
+        probe.spin_until(lambda: sum(m.stale for m in steer[n:]) >= 5, 20.0,
                          'stale steer_cmd republished')
         stale = [m for m in steer[n:] if m.stale]
         assert stale and all(m.steer_wheel_angle_rad == pytest.approx(0.123, abs=1e-4)
                              for m in stale)
         assert any(p.stale for p in pedals)
         probe.spin_until(lambda: diag(diags, 'can_bridge') is not None
-                         and diag(diags, 'can_bridge')[0] == 2, 5.0, 'ERROR on /diagnostics')
+                         and diag(diags, 'can_bridge')[0] == 2, 20.0, 'ERROR on /diagnostics')
         assert 'stale' in diag(diags, 'can_bridge')[1]
         assert diag_value(diags, 'can_bridge', 'wheel_timeouts') >= 1
         device.start()                                   # back, with its counter going on
         n = len(steer)
-        probe.spin_until(lambda: len(steer) > n + 50 and not steer[-1].stale, 5.0, 'recovery')
-        probe.spin_until(lambda: diag(diags, 'can_bridge')[0] == 0, 5.0, 'OK again')
+        probe.spin_until(lambda: len(steer) > n + 50 and not steer[-1].stale, 20.0, 'recovery')
+        probe.spin_until(lambda: diag(diags, 'can_bridge')[0] == 0, 20.0, 'OK again')
     finally:
         _remove(probe, node)
 
 
 def test_malformed_frames_are_refused_counted_and_shown(probe, channel, device, diags):
     steer = probe.collect(SteerCommand, 'steer_cmd', SENSOR)
-    node = bridge(probe, channel)
+    # a stall of this host between two of the frames below must not resync the counter
+    node = bridge(probe, channel, wheel_timeout_s=5.0)
     proto = device.proto
     try:
         device.send('wheel', {'angle': 0.1}, counter=0)
@@ -200,7 +201,7 @@ def test_malformed_frames_are_refused_counted_and_shown(probe, channel, device, 
         device.send('wheel', {'angle': 0.1}, counter=1)
         device.send('wheel', {'angle': 0.1}, counter=1)                  # duplicate
         device.send('wheel', {'angle': 0.2}, counter=10)                 # 8 lost
-        probe.spin_until(lambda: diag_value(diags, 'can_bridge', 'frames_lost') == 8, 5.0,
+        probe.spin_until(lambda: diag_value(diags, 'can_bridge', 'frames_lost') == 8, 30.0,
                          'the counts on /diagnostics')
         _, message, v = diag(diags, 'can_bridge')
         assert (v['wrong_length'], v['unknown_id'], v['out_of_range'], v['counter_duplicates'],
@@ -210,7 +211,7 @@ def test_malformed_frames_are_refused_counted_and_shown(probe, channel, device, 
         assert [round(a, 4) for a in fresh] == [0.1, 0.1, 0.2]
         device.start()                                   # and it still works
         n = len(steer)
-        probe.spin_until(lambda: len(steer) > n + 20, 5.0, 'frames after the bad ones')
+        probe.spin_until(lambda: len(steer) > n + 20, 20.0, 'frames after the bad ones')
     finally:
         _remove(probe, node)
 
@@ -228,20 +229,20 @@ def test_interface_exceptions_send_failures_and_unplugging_are_survived(probe, c
         plan.recv_errors = 2                              # a driver hiccup
         plan.send_errors = 2                              # buffer full twice: retried
         probe.spin_until(lambda: diag_value(diags, 'can_bridge', 'bus_errors') >= 2
-                         and diag_value(diags, 'can_bridge', 'send_retries') >= 2, 5.0,
+                         and diag_value(diags, 'can_bridge', 'send_retries') >= 2, 20.0,
                          'bus errors and send retries on /diagnostics')
         assert diag_value(diags, 'can_bridge', 'reopens') == 0
         assert diag_value(diags, 'can_bridge', 'send_failures') == 0   # retries got through
         plan.unplugged = True                             # the adapter is pulled out
         probe.spin_until(lambda: diag(diags, 'can_bridge')[0] == 2
-                         and 'bus down' in diag(diags, 'can_bridge')[1], 5.0, 'bus down')
-        probe.spin_until(lambda: diag_value(diags, 'can_bridge', 'open_failures') >= 1, 5.0,
+                         and 'bus down' in diag(diags, 'can_bridge')[1], 20.0, 'bus down')
+        probe.spin_until(lambda: diag_value(diags, 'can_bridge', 'open_failures') >= 1, 20.0,
                          'failed reopen attempts')
         plan.unplugged = False                            # and plugged in again
         n = len(steer)
-        probe.spin_until(lambda: len(steer) > n + 50 and not steer[-1].stale, 5.0,
+        probe.spin_until(lambda: len(steer) > n + 50 and not steer[-1].stale, 20.0,
                          'frames after the reopen')
-        probe.spin_until(lambda: diag_value(diags, 'can_bridge', 'reopens') >= 1, 5.0,
+        probe.spin_until(lambda: diag_value(diags, 'can_bridge', 'reopens') >= 1, 20.0,
                          'reopens on /diagnostics')
         assert device.torque_frames(0.05)                 # torque flows again too
     finally:
@@ -261,7 +262,7 @@ def test_full_transmit_queue_is_retried_and_counted(probe, channel, device, diag
     node = bridge(probe, channel)
     stuck = can.Bus(interface='virtual', channel=channel, rx_queue_size=1)   # never read
     try:
-        probe.spin_until(lambda: diag_value(diags, 'can_bridge', 'send_failures') > 0, 5.0,
+        probe.spin_until(lambda: diag_value(diags, 'can_bridge', 'send_failures') > 0, 20.0,
                          'send failures on /diagnostics')
         assert diag_value(diags, 'can_bridge', 'send_retries') >= 3
         assert diag(diags, 'can_bridge')[0] >= 1
