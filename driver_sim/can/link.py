@@ -35,8 +35,10 @@ __all__ = ['ECHO_WINDOW', 'LINK_COUNTERS', 'BusConfig', 'CanLink', 'open_bus']
 LINK_COUNTERS = ('rx_frames', 'tx_frames', 'echo_frames', 'bus_errors', 'error_frames',
                  'handler_errors', 'send_retries', 'send_failures', 'send_skipped',
                  'open_failures', 'reopens')
-#: Recent sent frames remembered to recognise their echoes.
-ECHO_WINDOW = 32
+#: Recent sent frames remembered to recognise their echoes: 1 s of the device's 1000+
+#: frames/s. 32 (64 ms of torque frames) let the echoes of a receive thread running late on
+#: a loaded host fall out of it and count as foreign frames (571 in a test beside a hog).
+ECHO_WINDOW = 1024
 
 
 @dataclass(frozen=True)
