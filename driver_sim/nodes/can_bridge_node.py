@@ -4,10 +4,10 @@
 Topics (relative, sensor-data QoS): pub ``steer_cmd`` (SteerCommand, source HUMAN, with
 rate; ``stale`` when wheel frames stop), ``pedals`` (Pedals), ``wheel_state`` (WheelState),
 all published from the CAN receive thread as frames arrive (500 Hz) and stamped on
-arrival; sub ``torque_demand`` (TorqueDemand), sent as the torque frame at
-``torque_rate_hz`` with torque and slew limits; ``/diagnostics`` (frame rates, every error
-count, bus state). Protocol: ``mapping_file`` + its DBC (docs/can.md). The logic and the
-threads are in driver_sim.can.bridge.
+arrival; sub ``torque_demand`` (TorqueDemand, newest only), sent as the torque frame at
+``torque_rate_hz`` with torque and slew limits and the column guard; ``/diagnostics``
+(frame rates, every error count, bus state, guard trips). Protocol: ``mapping_file`` + its
+DBC (docs/can.md). The logic and the threads are in driver_sim.can.bridge.
 """
 
 from __future__ import annotations
@@ -76,7 +76,10 @@ class CanBridgeNode(Node):
         self.bridge = CanBridge(protocol, params, bus, on_wheel=self._on_wheel,
                                 on_pedals=self._on_pedals, bus_factory=bus_factory,
                                 on_event=event_logger(self))
-        subscription(self, 'torque_demand', self._on_torque, 'realtime')
+        # only the newest demand counts: a deeper history let a busy executor work through
+        # up to 200 stale demands in order (400 ms at 500 Hz), delaying the force-feedback
+        # loop beyond its stability margin (the column ran away)
+        subscription(self, 'torque_demand', self._on_torque, 'realtime', newest_only=True)
         self.diagnostics = Diagnostics(self, 'can_bridge', self.bridge.diagnostics)
         self.bridge.start()
         self.get_logger().info(f'{bus.interface}:{bus.channel} with {protocol.source}')

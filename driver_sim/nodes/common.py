@@ -122,11 +122,19 @@ def publisher(node: Node, name: str, clock_mode: str) -> Any:
 
 
 def subscription(node: Node, name: str, callback: Callable[[Any], None], clock_mode: str, *,
-                 raw: bool = False) -> Any:
-    """A subscription to topic `name` with the table's type and QoS (raw: CDR bytes)."""
+                 raw: bool = False, newest_only: bool = False) -> Any:
+    """A subscription to topic `name` with the table's type and QoS (raw: CDR bytes).
+
+    `newest_only` keeps the class's reliability and durability but a history of one: for a
+    consumer that acts on the latest value only (the bridge's torque demand), so a busy
+    executor never works through a backlog of stale ones.
+    """
     t = topic(name)
-    return node.create_subscription(message_class(t.type), t.name, callback,
-                                    qos_profile(t.qos, clock_mode), raw=raw)
+    qos = qos_profile(t.qos, clock_mode)
+    if newest_only:
+        qos = QoSProfile(depth=1, reliability=qos.reliability, durability=qos.durability,
+                         history=HistoryPolicy.KEEP_LAST)
+    return node.create_subscription(message_class(t.type), t.name, callback, qos, raw=raw)
 
 
 _ROS_TYPES = {float: Parameter.Type.DOUBLE, int: Parameter.Type.INTEGER,
