@@ -35,10 +35,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo session accelerated with the typical virtual driver; identify it."""
+    from driver_sim.analysis.trial_summary import trial_summary
     from driver_sim.experiment.runner import ExperimentRunner
     from driver_sim.experiment.session import load_session
     from driver_sim.io.results_store import ResultsStore
-    from driver_sim.io.trial_data import load_trial, trial_summary
+    from driver_sim.io.trial_data import load_trial
     from driver_sim.offline.batch import make_jobs, run_batch
 
     session = load_session(args.session or find_params_file('params/experiments/demo.yaml'))

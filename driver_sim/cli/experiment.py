@@ -6,11 +6,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from driver_sim.analysis.trial_summary import trial_summary
 from driver_sim.cli.common import emit
 from driver_sim.experiment.session import STEERING_SOURCES, load_session
 from driver_sim.io.bag import STORAGES
 from driver_sim.io.params_file import params_for, vehicle_from_mapping
-from driver_sim.io.trial_data import load_trial, trial_summary
+from driver_sim.io.trial_data import load_trial
 
 __all__ = ['add_arguments', 'run']
 

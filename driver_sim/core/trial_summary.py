@@ -2,7 +2,7 @@
 """One trial summary: which samples count, time out of lane, duration, rho_95 (section 5.4.1).
 
 The rule, shared by the simulation summary (``core.closed_loop.summarize``), the bag summary
-(``io.trial_data.trial_summary``) and the lateral-error monitor's live figures
+(``analysis.trial_summary``) and the lateral-error monitor's live figures
 (`RunningTrialSummary`):
 
 * **Which samples count.** A sample at time t counts when ``t - t_0 >= warmup_s`` (to within

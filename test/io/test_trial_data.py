@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from driver_sim.analysis.trial_summary import trial_summary
 from driver_sim.core.closed_loop import simulate_closed_loop, summarize
 from driver_sim.core.driver_model import DriverParams
 from driver_sim.core.free_speed import simulate_free_speed
@@ -18,7 +19,7 @@ from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.trial_summary import RunningTrialSummary, counted_samples, rms
 from driver_sim.errors import ConfigError, DriverSimWarning
 from driver_sim.io.simulation_file import write_simulation_bag
-from driver_sim.io.trial_data import load_trial, trial_summary
+from driver_sim.io.trial_data import load_trial
 
 pytestmark = pytest.mark.filterwarnings(f'ignore::{DriverSimWarning.__module__}.'
                                         f'{DriverSimWarning.__name__}')

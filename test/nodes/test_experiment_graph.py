@@ -14,6 +14,7 @@ from mcap_ros2.decoder import DecoderFactory
 from numpy.testing import assert_allclose
 from ros_helpers import PARAMS, new_domain_id
 
+from driver_sim.analysis.trial_summary import trial_summary
 from driver_sim.core.closed_loop import simulate_closed_loop
 from driver_sim.core.lateral_error import lane_departure
 from driver_sim.core.trial_summary import abs_percentile, counted_samples
@@ -22,7 +23,7 @@ from driver_sim.experiment.runner import ExperimentRunner
 from driver_sim.experiment.session import load_session
 from driver_sim.io.params_file import params_for, virtual_driver_from_mapping
 from driver_sim.io.road_spec import build_road
-from driver_sim.io.trial_data import load_trial, trial_summary
+from driver_sim.io.trial_data import load_trial
 
 pytestmark = pytest.mark.ros
 
