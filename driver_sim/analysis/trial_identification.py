@@ -27,7 +27,7 @@ import numpy.typing as npt
 from scipy import signal
 
 from driver_sim.core.driver_step import steer_rate_radps
-from driver_sim.core.preview import preview_offsets
+from driver_sim.core.preview import next_search_hint_m, preview_offsets
 from driver_sim.errors import BagFormatError, ConfigError
 from driver_sim.identification.data import IdentificationData
 from driver_sim.io.trial_data import TrialData
@@ -169,7 +169,7 @@ def identification_data_from_trial(trial: TrialData, *, sample_period_s: float =
                              speed_mps=speed, sample_period_s=period, preview_points=n_p,
                              s_hint_m=hint)
         offsets[k] = pv.offsets_m
-        hint = pv.s_p0_m + speed * period
+        hint = next_search_hint_m(pv.s_p0_m, speed, period)
     meta: dict[str, Any] = {**info.to_dict(), 'bag_path': str(trial.path), 'skip_s': skip,
                             't0_s': float(tk[0]), 'steer_source': steer_source}
     return IdentificationData(

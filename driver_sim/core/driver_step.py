@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from driver_sim.core.lqr_driver import LqrPreviewDriver, VirtualDriverParams
-from driver_sim.core.preview import preview_offsets
+from driver_sim.core.preview import next_search_hint_m, preview_offsets
 from driver_sim.core.road import Road
 from driver_sim.core.speed_control import FreeSpeedDriver, SpeedChoiceParams
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
@@ -245,7 +245,7 @@ class DriverStepper:
         else:
             step = drv.steer(float(x[3]), float(x[4]), pv.offsets_m, nms_state=nms_state)
             pedals = target = None
-        self._s_hint = pv.s_p0_m + u * T
+        self._s_hint = next_search_hint_m(pv.s_p0_m, u, T)
         rate = (step.steer_wheel_angle_rad - self._last_steer) / T
         self._last_steer = step.steer_wheel_angle_rad
         return DriverSample(

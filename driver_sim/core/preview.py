@@ -25,7 +25,7 @@ import numpy.typing as npt
 from driver_sim.core.road import Road, project_point
 from driver_sim.errors import ConfigError
 
-__all__ = ['PreviewResult', 'lateral_axis_crossing', 'preview_offsets']
+__all__ = ['PreviewResult', 'lateral_axis_crossing', 'next_search_hint_m', 'preview_offsets']
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -132,6 +132,28 @@ def lateral_axis_crossing(road: Road, x_m: float, y_m: float, yaw_rad: float, *,
         step = s - f / slope if abs(slope) > 1e-6 else 0.5 * (a + b)
         s = step if a < step < b else 0.5 * (a + b)
     return float(s)
+
+
+def next_search_hint_m(s_p0_m: float, speed_mps: float, period_s: float) -> float:
+    """Where the crossing S_p0 will be one period later, ``S_p0 + U T``: the search hint
+    of the next preview (section 3.4.2; the driver step, the vehicle loop and the offline
+    reconstruction of a recorded trial's previews all use it).
+
+    Parameters
+    ----------
+    s_p0_m : float
+        This instant's lateral-axis crossing (eq. 3.29) [m].
+    speed_mps : float
+        The measured forward speed U [m/s].
+    period_s : float
+        Time to the next preview [s].
+
+    Returns
+    -------
+    float
+        The hint [m].
+    """
+    return float(s_p0_m) + float(speed_mps) * float(period_s)
 
 
 def preview_offsets(road: Road, x_m: float, y_m: float, yaw_rad: float, *, speed_mps: float,

@@ -13,7 +13,7 @@ import numpy as np
 
 from driver_sim.core.free_speed import road_end_reached
 from driver_sim.core.longitudinal_model import longitudinal_accel_mps2
-from driver_sim.core.preview import lateral_axis_crossing
+from driver_sim.core.preview import lateral_axis_crossing, next_search_hint_m
 from driver_sim.core.road import Road
 from driver_sim.core.steering_column import column_torque_nm
 from driver_sim.core.vehicle_dynamics import VehicleIntegrator, initial_state
@@ -183,5 +183,5 @@ class VehicleLoop:
         assert self._road is not None
         x, y, yaw, u = (float(v) for v in self._state[[0, 1, 2, 5]])
         s = lateral_axis_crossing(self._road, x, y, yaw, s_hint_m=self._s_hint_m)
-        self._s_hint_m = s + u * self.steps_per_sample * self.step_s
+        self._s_hint_m = next_search_hint_m(s, u, self.steps_per_sample * self.step_s)
         return road_end_reached(self._road, s)
