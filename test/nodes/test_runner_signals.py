@@ -12,9 +12,11 @@ import time
 from pathlib import Path
 
 import pytest
-from ros_helpers import PARAMS, new_domain_id
+from ros_helpers import PARAMS, Probe, new_domain_id
 
 from driver_sim.io.trial_data import load_trial
+from driver_sim.nodes.common import stream_qos
+from driver_sim_msgs.msg import VehicleState
 
 pytestmark = pytest.mark.ros
 
@@ -57,9 +59,10 @@ def _start(tmp: Path) -> tuple[subprocess.Popen[bytes], list[int], Path]:
         """))
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                ROS_LOG_DIR=str(tmp / 'roslog'))
+    domain = new_domain_id()
     runner = subprocess.Popen([sys.executable, '-m', 'driver_sim.cli', 'experiment', 'run',
                                str(session), '--out', str(tmp / 'out'), '--domain-id',
-                               str(new_domain_id())], env=env, stdout=subprocess.DEVNULL,
+                               str(domain)], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.PIPE)
     bag_dir = tmp / 'out' / 'long' / 'trial_00_track_01'
     deadline = time.monotonic() + 120.0
@@ -67,7 +70,15 @@ def _start(tmp: Path) -> tuple[subprocess.Popen[bytes], list[int], Path]:
         assert runner.poll() is None, runner.stderr.read().decode() if runner.stderr else ''
         assert time.monotonic() < deadline, 'the trial did not start'
         time.sleep(0.2)
-    time.sleep(3.0)                          # driving now
+    # driving now: a listener on the run's domain has seen 3 s of vehicle states
+    probe = Probe(domain)
+    try:
+        states = probe.collect(VehicleState, 'vehicle_state', stream_qos('accelerated'))
+        probe.spin_until(lambda: len(states) >= 300 or runner.poll() is not None, 120.0,
+                         '300 vehicle states')
+    finally:
+        probe.close()
+    assert runner.poll() is None, runner.stderr.read().decode() if runner.stderr else ''
     nodes = _alive(_children(runner.pid))
     assert len(nodes) >= 5, nodes            # road, vehicle, monitor, driver, recorder
     return runner, nodes, bag_dir
