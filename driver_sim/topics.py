@@ -19,6 +19,13 @@ QoS classes (profiles in `nodes.common`):
     Lock-step acknowledgements: reliable, transient local, depth 100.
 ``default``
     rclpy's default (reliable, volatile, depth 10): low-rate and visualisation topics.
+
+Matched streams: a ``stream`` or ``default`` topic is volatile, so a message published
+before a reader has matched its writer is lost to that reader. The table names, for the
+topics an accelerated trial needs whole, which nodes publish them (``publishers``) and which
+subscribe (``subscribers``); `matched_streams` turns that into what each node of a run must
+see matched before it acknowledges ``ready`` (`nodes.matching`). Latched and ack topics
+need no such wait: late joiners get their history.
 """
 
 from __future__ import annotations
@@ -27,9 +34,13 @@ from dataclasses import dataclass
 
 from driver_sim.errors import ConfigError
 
-__all__ = ['QOS_CLASSES', 'RECORDED_TOPICS', 'TOPICS', 'Topic', 'topic']
+__all__ = ['QOS_CLASSES', 'RECORDED_TOPICS', 'RUNNER_NODE', 'TOPICS', 'StreamNeeds', 'Topic',
+           'matched_streams', 'topic']
 
 QOS_CLASSES = ('stream', 'latched', 'ack', 'default')
+
+#: The experiment runner's own node (it watches ``vehicle_state_sampled``).
+RUNNER_NODE = 'experiment_runner'
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,6 +59,10 @@ class Topic:
         When it is published (for people: docs and ``--help``).
     recorded : bool
         The recorder writes it into each trial's bag.
+    publishers, subscribers : tuple of str
+        Nodes of an accelerated run between which every message of it must arrive: a
+        trial starts only once each pair of them present in the run is matched (empty:
+        nothing to wait for, e.g. latched topics).
     """
 
     name: str
@@ -55,6 +70,8 @@ class Topic:
     qos: str
     rate: str
     recorded: bool = True
+    publishers: tuple[str, ...] = ()
+    subscribers: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.qos not in QOS_CLASSES:
@@ -63,6 +80,8 @@ class Topic:
 
 
 _MSGS = 'driver_sim_msgs/msg/'
+_VEHICLE, _DRIVER = 'vehicle_dynamics', 'virtual_driver'
+_MONITOR, _RECORDER = 'lateral_error_monitor', 'recorder'
 
 #: Every topic, by name. The recorded ones come first, in the order the bags list them.
 TOPICS: dict[str, Topic] = {t.name: t for t in (
@@ -70,20 +89,25 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
           'start and end of each trial (experiment runner)'),
     Topic('road', _MSGS + 'Road', 'latched', 'once per trial (road_server)'),
     Topic('vehicle_state', _MSGS + 'VehicleState', 'stream',
-          '500 Hz real time; state_rate_hz and every driver instant accelerated'),
+          '500 Hz real time; state_rate_hz and every driver instant accelerated',
+          publishers=(_VEHICLE,), subscribers=(_MONITOR, _RECORDER)),
     Topic('steer_cmd', _MSGS + 'SteerCommand', 'stream',
-          'virtual driver: every driver instant (20 Hz); CAN bridge: every wheel frame'),
+          'virtual driver: every driver instant (20 Hz); CAN bridge: every wheel frame',
+          publishers=(_DRIVER,), subscribers=(_VEHICLE, _RECORDER)),
     Topic('pedals', _MSGS + 'Pedals', 'stream',
           'virtual driver in free speed: every driver instant; CAN bridge: every pedal '
-          'frame'),
+          'frame', publishers=(_DRIVER,), subscribers=(_VEHICLE, _RECORDER)),
     Topic('torque_demand', _MSGS + 'TorqueDemand', 'stream',
-          'with every vehicle state, when publish_torque (human steering)'),
-    Topic('lateral_error', _MSGS + 'LateralError', 'stream', 'one per vehicle_state'),
+          'with every vehicle state, when publish_torque (human steering)',
+          publishers=(_VEHICLE,), subscribers=(_RECORDER,)),
+    Topic('lateral_error', _MSGS + 'LateralError', 'stream', 'one per vehicle_state',
+          publishers=(_MONITOR,), subscribers=(_RECORDER,)),
     Topic('driver_internals', _MSGS + 'DriverInternals', 'stream',
-          'every driver instant (virtual driver)'),
+          'every driver instant (virtual driver)', publishers=(_DRIVER,),
+          subscribers=(_RECORDER,)),
     Topic('wheel_state', _MSGS + 'WheelState', 'stream', 'every wheel frame (CAN bridge)'),
     Topic('vehicle_pose', 'geometry_msgs/msg/PoseStamped', 'default',
-          'pose_rate_hz (visualisation)'),
+          'pose_rate_hz (visualisation)', publishers=(_VEHICLE,), subscribers=(_RECORDER,)),
     Topic('road_markers', 'visualization_msgs/msg/MarkerArray', 'latched',
           'with each road (visualisation)'),
     Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'default',
@@ -91,7 +115,8 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic('road_path', 'nav_msgs/msg/Path', 'latched', 'with each road (visualisation)',
           recorded=False),
     Topic('vehicle_state_sampled', _MSGS + 'VehicleState', 'stream',
-          'driver instants (every driver_period_s)', recorded=False),
+          'driver instants (every driver_period_s)', recorded=False,
+          publishers=(_VEHICLE,), subscribers=(_DRIVER, RUNNER_NODE)),
     Topic('step_ack', _MSGS + 'StepAck', 'ack',
           'ready per trial; every ack_every_ticks in lock-step; recorder: bag closed',
           recorded=False),
@@ -113,3 +138,38 @@ def topic(name: str) -> Topic:
         return TOPICS[name]
     except KeyError:
         raise ConfigError(f'unknown topic {name!r}; known: {", ".join(TOPICS)}') from None
+
+
+@dataclass(frozen=True, slots=True)
+class StreamNeeds:
+    """What one node of a run must see matched before it acknowledges ``ready``.
+
+    Attributes
+    ----------
+    readers : dict
+        topic -> the run's nodes publishing it, for the topics the node subscribes to (its
+        subscription must have matched that many publishers).
+    writers : dict
+        topic -> the run's nodes subscribing to it, for the topics the node publishes (its
+        publisher must have matched each of them).
+    """
+
+    readers: dict[str, tuple[str, ...]]
+    writers: dict[str, tuple[str, ...]]
+
+    def __bool__(self) -> bool:
+        return bool(self.readers or self.writers)
+
+
+def matched_streams(node: str, run_nodes: tuple[str, ...] | list[str]) -> StreamNeeds:
+    """The streams `node` must see matched, in a run of `run_nodes` (from the table)."""
+    present = set(run_nodes)
+    readers, writers = {}, {}
+    for t in TOPICS.values():
+        pubs = tuple(n for n in t.publishers if n in present and n != node)
+        subs = tuple(n for n in t.subscribers if n in present and n != node)
+        if node in t.subscribers and pubs:
+            readers[t.name] = pubs
+        if node in t.publishers and subs:
+            writers[t.name] = subs
+    return StreamNeeds(readers, writers)

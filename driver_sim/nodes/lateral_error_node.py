@@ -20,6 +20,7 @@ from driver_sim.nodes.common import (
     run_node,
     subscription,
 )
+from driver_sim.nodes.matching import StreamMatching
 from driver_sim.sim.trial_readiness import TrialReadiness
 from driver_sim.sim.trial_stats import TrialStats
 from driver_sim_msgs.msg import Road, TrialEvent, VehicleState
@@ -40,6 +41,7 @@ class LateralErrorNode(Node):
         subscription(self, 'road', self._on_road, mode)
         subscription(self, 'trial', self._on_trial, mode)
         subscription(self, 'vehicle_state', self._on_state, mode)
+        self._matching = StreamMatching(self)
         self._road = None
         self._road_trial = -1
         self._vehicle_width = 2.0
@@ -67,9 +69,11 @@ class LateralErrorNode(Node):
             self._ready()
 
     def _ready(self) -> None:
-        """Road and start event (its warm-up) in: the vehicle may start the trial."""
-        self._ack.publish(convert.ack(node_name=self.get_name(), trial_index=self._trial.index,
-                                      tick=0, status='ready', t_s=0.0))
+        """Road and start event (its warm-up) in, and the streams matched: the vehicle may
+        start the trial."""
+        ack = convert.ack(node_name=self.get_name(), trial_index=self._trial.index, tick=0,
+                          status='ready', t_s=0.0)
+        self._matching.when_matched(lambda: self._ack.publish(ack))
 
     def _on_state(self, msg: VehicleState) -> None:
         if self._road is None or msg.trial_index != self._road_trial:

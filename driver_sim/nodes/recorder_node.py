@@ -28,6 +28,7 @@ from driver_sim.nodes.common import (
     run_node,
     subscription,
 )
+from driver_sim.nodes.matching import StreamMatching
 from driver_sim.sim.trial_recorder import TrialRecorder
 from driver_sim.trial_info import TrialInfo
 from driver_sim_msgs.msg import TrialEvent
@@ -61,6 +62,7 @@ class RecorderNode(Node):
             if t != 'trial':
                 subscription(self, t, self._writer(t), self._mode, raw=True)
         subscription(self, 'trial', self._on_trial, self._mode)
+        self._matching = StreamMatching(self)
         self._t0_ns, self._acked = 0, -1
         self._counts = {'messages': 0, 'bags': 0, 'flushes': 0}
         self.create_timer(flush, self._flush, clock=WallClock())
@@ -76,7 +78,8 @@ class RecorderNode(Node):
         self._t0_ns = int(round(trial.start_time_s * 1e9))
         self._acked = -1
         self.get_logger().info(f'recording trial {trial.trial_index} to {path}')
-        self._send('ready', trial.trial_index, 0)
+        index = trial.trial_index     # ready once every recorded stream is matched
+        self._matching.when_matched(lambda: self._send('ready', index, 0))
 
     def _send(self, status: str, trial: int, tick: int) -> None:
         self._ack.publish(convert.ack(node_name=self.get_name(), trial_index=int(trial),

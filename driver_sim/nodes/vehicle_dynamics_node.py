@@ -32,6 +32,7 @@ from driver_sim.nodes.common import (
     run_node,
     subscription,
 )
+from driver_sim.nodes.matching import StreamMatching
 from driver_sim.sim.lockstep import LockStepGate
 from driver_sim.sim.vehicle_loop import TrialSetup, VehicleLoop
 from driver_sim.sim.vehicle_scheduler import Output, SchedulerParams, VehicleScheduler
@@ -94,6 +95,10 @@ class VehicleDynamicsNode(Node):
         subscription(self, 'trial', self._on_trial, mode)
         subscription(self, 'step_ack', self._on_ack, mode)
         self.create_service(SelectSteeringSource, 'select_steering_source', self._on_select)
+        self._matching = StreamMatching(self)          # no trial before its streams match
+        self._sched.streams_matched = self._matching.matched
+        self._matching.when_matched(lambda: self._publish(
+            self._sched.on_streams_matched(now_s=self._now())))
         Diagnostics(self, 'vehicle_dynamics', self._diagnostics)
         if self._mode == 'realtime':
             self.create_timer(1.0 / rate, self._on_timer, clock=self._wall)
@@ -171,7 +176,16 @@ class VehicleDynamicsNode(Node):
         level = 1 if stale or stats['refused_steer'] else 0
         waiting = self._sched.waiting_for
         text = f', waiting for {", ".join(waiting)}' if waiting else ''
-        return level, f'{self._mode}, source {self._sched.source}{text}', dict(stats)
+        streams = self._matching.unmatched()
+        if streams:
+            text += f' (unmatched: {"; ".join(streams)})'
+        blocked = self._sched.blocked_on()      # a stalled lock-step: who does not answer
+        values: dict[str, object] = dict(stats)
+        if blocked:
+            text += ', lock-step waits for ' + ', '.join(f'{what} from {node}'
+                                                         for node, what in blocked)
+            values['waiting_for_nodes'] = ','.join(dict.fromkeys(n for n, _ in blocked))
+        return level, f'{self._mode}, source {self._sched.source}{text}', values
 
 
 def main(args: list[str] | None = None) -> None:

@@ -31,6 +31,7 @@ from driver_sim.nodes.common import (
     run_node,
     subscription,
 )
+from driver_sim.nodes.matching import StreamMatching
 from driver_sim.sim.trial_readiness import TrialReadiness
 from driver_sim_msgs.msg import (
     Road,
@@ -69,6 +70,7 @@ class VirtualDriverNode(Node):
         subscription(self, 'road', self._on_road, mode)
         subscription(self, 'trial', self._on_trial, mode)
         subscription(self, 'vehicle_state_sampled', self._on_state, mode)
+        self._matching = StreamMatching(self)
         self._road, self._trial = None, TrialReadiness()
         self._driver: LqrPreviewDriver | FreeSpeedDriver | None = None
         self._speed = 0.0
@@ -98,12 +100,13 @@ class VirtualDriverNode(Node):
 
     def _ready(self) -> None:
         """Road and start event in: design now if the trial is free-speed, then tell the
-        vehicle it may start."""
+        vehicle it may start (once the lock-step streams are matched)."""
         if self._speed_choice is not None and self._trial_speed <= 0.0:
             self._driver = self._build(0.0)       # free speed: design every band now
             self._last_steer = 0.0
-        self._ack.publish(convert.ack(node_name=self.get_name(), trial_index=self._trial.index,
-                                      tick=0, status='ready', t_s=0.0))
+        ack = convert.ack(node_name=self.get_name(), trial_index=self._trial.index, tick=0,
+                          status='ready', t_s=0.0)
+        self._matching.when_matched(lambda: self._ack.publish(ack))
 
     def _build(self, speed: float) -> LqrPreviewDriver | FreeSpeedDriver:
         # one noise stream per trial, reproducible from the seed

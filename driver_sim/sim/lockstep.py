@@ -56,6 +56,11 @@ class LockStepGate:
         have = self._ready.get(self.trial_index, set())
         return tuple(n for n in self.ready_nodes if n not in have)
 
+    def lagging(self, tick: int) -> tuple[str, ...]:
+        """Step nodes that have not acknowledged `tick` of the current trial yet."""
+        ticks = self._ticks.get(self.trial_index, {})
+        return tuple(n for n in self.step_nodes if ticks.get(n, -1) < tick)
+
     def acked_through(self, tick: int) -> bool:
         """Every step node has processed everything up to `tick` in the current trial."""
         ticks = self._ticks.get(self.trial_index, {})

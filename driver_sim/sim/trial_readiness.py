@@ -8,13 +8,21 @@ the road alone can get the trial's first states before its start event; the moni
 scored the warm-up (``warmup_s``) and flagged it as not warm-up (seen once in a fresh-clone
 CI run of the bit-identical replay test). A node keeps one `TrialReadiness` and acknowledges
 when it says the trial is complete.
+
+"Ready" also means the node's lock-step streams are matched (`unmatched_streams`): the
+streams are reliable but volatile, so a message published before its reader has matched
+the writer is lost, and the lock-step then waits for ever, or a bag lacks its first
+seconds. Which streams each node needs is the topic table's (`topics.matched_streams`).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+from driver_sim.topics import StreamNeeds
 from driver_sim.trial_info import TrialInfo
 
-__all__ = ['TrialReadiness']
+__all__ = ['EndpointView', 'TrialReadiness', 'unmatched_streams']
 
 
 class TrialReadiness:
@@ -70,3 +78,49 @@ class TrialReadiness:
         if index != self.index:
             return None
         return self.start
+
+
+@dataclass(frozen=True, slots=True)
+class EndpointView:
+    """What a node sees of the other side of one of its publishers or subscriptions.
+
+    Attributes
+    ----------
+    matched : int
+        The rmw's matched count (``Publisher.get_subscription_count``,
+        ``Subscription.get_publisher_count``): remote endpoints this one is really paired with.
+    graph_nodes : tuple of str
+        Node names of the QoS-compatible endpoints on the other side that the ROS graph
+        lists (one entry per endpoint, so extra participants count too).
+    """
+
+    matched: int
+    graph_nodes: tuple[str, ...]
+
+
+def unmatched_streams(needs: StreamNeeds, readers: dict[str, EndpointView],
+                      writers: dict[str, EndpointView]) -> tuple[str, ...]:
+    """The streams of `needs` not yet matched (for diagnostics; empty: all are).
+
+    A stream is matched when the graph lists every node the table expects on the other
+    side and the matched count covers every compatible endpoint the graph lists, at least
+    the expected ones. Counting the graph's endpoints too is what keeps an extra
+    participant (``ros2 topic echo``, RViz, a recorder of every topic) from standing in
+    for a real consumer that is still unmatched: the count must reach the expected nodes
+    *and* the extras. `readers` and `writers` map topic names of ``needs.readers`` and
+    ``needs.writers`` to what the node sees; a missing topic is unmatched.
+    """
+    out = []
+    for kind, want, seen in (('from', needs.readers, readers), ('to', needs.writers, writers)):
+        for name, nodes in want.items():
+            view = seen.get(name)
+            if view is None:
+                out.append(f'{name} {kind} {", ".join(nodes)} (no endpoint)')
+                continue
+            absent = [n for n in nodes if n not in view.graph_nodes]
+            need = max(len(nodes), len(view.graph_nodes))
+            if absent or view.matched < need:
+                who = f'{", ".join(absent)} not discovered' if absent else \
+                    f'{view.matched} of {need} matched'
+                out.append(f'{name} {kind} {", ".join(nodes)} ({who})')
+    return tuple(out)

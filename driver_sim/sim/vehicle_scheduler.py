@@ -13,7 +13,10 @@ vehicle_dynamics feeds every input and clock event to a `VehicleScheduler` and p
   so no trial begins on a wheel whose nodes are still starting (or dead);
 * **lock-step** (accelerated): at each driver instant the vehicle waits for the inputs of
   that instant (the virtual driver's steer, and its pedals in free-speed trials) and for
-  the monitor's and recorder's acknowledgements, then runs as fast as it can.
+  the monitor's and recorder's acknowledgements, then runs as fast as it can. A trial
+  starts only once the vehicle's own lock-step streams are matched (`streams_matched`,
+  set by the node) besides every ready node's ``ready``; `blocked_on` names what a
+  stalled lock-step waits for.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from driver_sim.core.road import Road
 from driver_sim.errors import ConfigError
 from driver_sim.sim.lockstep import LockStepGate
 from driver_sim.sim.vehicle_loop import Tick, TrialSetup, VehicleLoop
+from driver_sim.topics import TOPICS, topic
 
 __all__ = ['STEER_SOURCES', 'Output', 'SchedulerParams', 'VehicleScheduler']
 
@@ -138,6 +142,9 @@ class VehicleScheduler:
         self._awaiting: set[str] = set()             # lock-step: inputs not yet in
         self._last_input_s: float | None = None
         self._held_by_wheel = False                  # the last start try waited for it
+        #: The vehicle's own lock-step publishers are matched (the node sets it; a trial
+        #: does not start before).
+        self.streams_matched = True
         self.stats = {'ticks': 0, 'overruns': 0, 'stale_ticks': 0, 'refused_steer': 0,
                       'stale_pedals': 0, 'trials': 0}
 
@@ -212,6 +219,11 @@ class VehicleScheduler:
             return self._advance(now_s)
         return []
 
+    def on_streams_matched(self, *, now_s: float) -> list[Output]:
+        """The vehicle's lock-step streams are matched: a pending trial may start."""
+        self.streams_matched = True
+        return self._try_start(now_s) if self._pending is not None else []
+
     def select_source(self, source: str) -> None:
         """Make `source` the only accepted steering source."""
         if source not in STEER_SOURCES:
@@ -225,7 +237,32 @@ class VehicleScheduler:
         if self._pending is None:
             return ()
         return self.gate.missing() + (('steer_cmd from the human wheel',)
-                                      if self._held_by_wheel else ())
+                                      if self._held_by_wheel else ()) + (
+            () if self.streams_matched else ('its streams to be matched',))
+
+    def blocked_on(self) -> tuple[tuple[str, str], ...]:
+        """Lock-step, a trial running: (node, what) pairs the next step waits for.
+
+        The inputs of the current driver instant (the publishers of ``steer_cmd`` and
+        ``pedals`` in the topic table: the virtual driver) and the step acknowledgements
+        of the previous instant. Empty when nothing holds the vehicle (or not lock-step).
+        """
+        loop = self.loop
+        if not self.params.lockstep or loop.trial is None or not loop.running:
+            return ()
+        out = []
+        t_s = loop.trial.t0_s + loop.tick_index * loop.step_s
+        for what in sorted(self._awaiting):
+            name = 'steer_cmd' if what == 'steer' else what
+            for node in topic(name).publishers:
+                out.append((node, f'{name} of t = {t_s:.3f} s'))
+        n = loop.steps_per_sample
+        k = loop.tick_index
+        if not self._awaiting and k % n == 0:
+            lagging = self.gate.lagging(k - n)
+            out += [(node, f'step acknowledgement of tick {k - n}')
+                    for node in _first_in_chain(lagging)]
+        return tuple(out)
 
     @property
     def _wheel_gated(self) -> bool:
@@ -244,7 +281,8 @@ class VehicleScheduler:
     def _try_start(self, now_s: float) -> list[Output]:
         p = self._pending
         no_wheel = self._waits_for_wheel(now_s)
-        if p is None or p.index not in self._roads or not self.gate.all_ready() or no_wheel:
+        if (p is None or p.index not in self._roads or not self.gate.all_ready() or no_wheel
+                or not self.streams_matched):
             return []
         self._pending = None
         self.stats['trials'] += 1
@@ -328,3 +366,19 @@ class VehicleScheduler:
                 break
             out.append(self._output(self.loop.tick(), now_s))
         return out
+
+
+def _first_in_chain(lagging: tuple[str, ...]) -> tuple[str, ...]:
+    """Of the lagging step nodes, those not merely waiting for another lagging one.
+
+    A node that subscribes to a stream another lagging node publishes (the recorder to
+    the monitor's ``lateral_error``, in the topic table) cannot acknowledge before that
+    one, so it is not the one that does not answer. All of them if every one is excused.
+    """
+    def waits_for_another(node: str) -> bool:
+        return any(node in t.subscribers and any(p in lagging and p != node
+                                                 for p in t.publishers)
+                   for t in TOPICS.values())
+
+    first = tuple(n for n in lagging if not waits_for_another(n))
+    return first or lagging

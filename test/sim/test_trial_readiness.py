@@ -29,3 +29,57 @@ def test_a_new_trial_replaces_the_old_one():
     assert r.info(1) is None and r.info(0) is None
     assert r.on_start(TrialInfo(trial_index=1, warmup_s=1.5)) is True
     assert r.info(1) is not None and r.info(1).warmup_s == 1.5
+
+
+# -- matched streams ---------------------------------------------------------------------
+RUN = ('vehicle_dynamics', 'virtual_driver', 'lateral_error_monitor', 'recorder',
+       'experiment_runner')
+
+
+def test_each_node_needs_the_streams_the_table_gives_it_within_the_run():
+    from driver_sim.topics import matched_streams
+
+    monitor = matched_streams('lateral_error_monitor', RUN)
+    assert monitor.readers == {'vehicle_state': ('vehicle_dynamics',)}
+    assert monitor.writers == {'lateral_error': ('recorder',)}
+    vehicle = matched_streams('vehicle_dynamics', RUN)
+    assert vehicle.writers['vehicle_state_sampled'] == ('virtual_driver', 'experiment_runner')
+    assert vehicle.readers == {'steer_cmd': ('virtual_driver',), 'pedals': ('virtual_driver',)}
+    recorder = matched_streams('recorder', RUN)
+    assert set(recorder.readers) == {'vehicle_state', 'steer_cmd', 'pedals', 'torque_demand',
+                                     'lateral_error', 'driver_internals', 'vehicle_pose'}
+    assert not recorder.writers
+    # nodes absent from the run are not waited for; standalone nothing is
+    no_driver = matched_streams('vehicle_dynamics', ('vehicle_dynamics', 'recorder'))
+    assert not no_driver.readers and set(no_driver.writers) == {
+        'vehicle_state', 'torque_demand', 'vehicle_pose'}
+    assert not matched_streams('recorder', ())
+
+
+def _view(matched: int, *nodes: str):
+    from driver_sim.sim.trial_readiness import EndpointView
+    return EndpointView(matched, tuple(nodes))
+
+
+def test_a_stream_is_matched_only_when_the_count_covers_every_listed_endpoint():
+    from driver_sim.sim.trial_readiness import unmatched_streams
+    from driver_sim.topics import matched_streams
+
+    needs = matched_streams('lateral_error_monitor', RUN)
+    reader = {'vehicle_state': _view(1, 'vehicle_dynamics')}
+    assert unmatched_streams(needs, reader, {'lateral_error': _view(1, 'recorder')}) == ()
+    # the recorder is not yet in the graph: an extra subscriber's match does not count
+    (missing,) = unmatched_streams(needs, reader, {'lateral_error': _view(1, 'echo')})
+    assert missing.startswith('lateral_error to recorder') and 'not discovered' in missing
+    # both listed, only one matched (maybe the extra one): not yet
+    (missing,) = unmatched_streams(needs, reader,
+                                   {'lateral_error': _view(1, 'recorder', 'echo')})
+    assert '1 of 2 matched' in missing
+    assert unmatched_streams(needs, reader,
+                             {'lateral_error': _view(2, 'recorder', 'echo')}) == ()
+    # the reader side is checked the same way, and a missing endpoint is unmatched
+    assert unmatched_streams(needs, {'vehicle_state': _view(0, 'vehicle_dynamics')},
+                             {'lateral_error': _view(1, 'recorder')}) == (
+        'vehicle_state from vehicle_dynamics (0 of 1 matched)',)
+    assert unmatched_streams(needs, {}, {'lateral_error': _view(1, 'recorder')}) == (
+        'vehicle_state from vehicle_dynamics (no endpoint)',)

@@ -170,3 +170,40 @@ def test_a_fixed_speed_trial_runs_its_duration_past_the_road_end():
         n += 1
         last = loop.tick()
     assert last.done and n == 5000 and last.state[0] == pytest.approx(200.0)
+
+
+def test_a_trial_waits_for_the_vehicles_streams_to_be_matched():
+    s = _scheduler()
+    s.streams_matched = False
+    assert _start(s) == []
+    assert s.waiting_for == ('its streams to be matched',)
+    out = s.on_streams_matched(now_s=0.0)
+    assert [o.tick.tick for o in out] == [0] and s.waiting_for == ()
+
+
+def test_a_stalled_lock_step_names_the_node_it_waits_for():
+    s = _scheduler()
+    _start(s)
+    assert s.blocked_on() == (('virtual_driver', 'steer_cmd of t = 10.000 s'),)
+    s.on_steer('virtual', 0.1, 0.0, stamp_s=10.0, stale=False, now_s=0.0)
+    s.on_steer('virtual', 0.1, 0.0, stamp_s=10.0 + T, stale=False, now_s=0.0)
+    assert s.blocked_on() == (('recorder', 'step acknowledgement of tick 0'),)
+    s.on_ack('recorder', 0, 0, 'step', now_s=0.0)
+    assert s.blocked_on() == (('virtual_driver', 'steer_cmd of t = 10.100 s'),)
+
+
+def test_the_recorder_waiting_for_the_monitors_stream_is_not_the_one_named():
+    gate = LockStepGate(('lateral_error_monitor', 'recorder'),
+                        ('lateral_error_monitor', 'recorder'))
+    s = VehicleScheduler(VehicleLoop(DEFAULT_VEHICLE, H, T), gate,
+                         SchedulerParams(lockstep=True, auto_start=False, state_every=5))
+    s.on_road(0, ROAD, now_s=0.0)
+    s.on_trial('start', TrialSetup(0, 10.0, 20.0, 20.0, 1.0), now_s=0.0)
+    for node in ('lateral_error_monitor', 'recorder'):
+        s.on_ack(node, 0, 0, 'ready', now_s=0.0)
+    s.on_steer('virtual', 0.1, 0.0, stamp_s=10.0, stale=False, now_s=0.0)
+    s.on_steer('virtual', 0.1, 0.0, stamp_s=10.0 + T, stale=False, now_s=0.0)
+    # neither acknowledged tick 0: the recorder records the monitor's lateral_error
+    assert [n for n, _ in s.blocked_on()] == ['lateral_error_monitor']
+    s.on_ack('lateral_error_monitor', 0, 0, 'step', now_s=0.0)
+    assert [n for n, _ in s.blocked_on()] == ['recorder']
