@@ -32,6 +32,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument('--trials', type=int, default=None, help='run only the first N trials')
     r.add_argument('--storage', choices=tuple(STORAGES), default='mcap', help='bag storage')
     r.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID (random)')
+    r.add_argument('--stall-timeout-s', type=float, default=None, metavar='S',
+                   help="fail when a trial's simulated time stops advancing for S s of wall "
+                        "time, naming the node that does not answer (default: the session's "
+                        'stall_timeout_s, 30 s)')
     r.add_argument('--json', action='store_true', help='one JSON line at the end')
 
 
@@ -42,7 +46,8 @@ def run(args: argparse.Namespace) -> int:
     session = load_session(args.session)
     changes = {k: v for k, v in (('clock_mode', args.clock), ('steering', args.steering),
                                  ('driver', args.driver),
-                                 ('speed_choice', args.speed_choice)) if v is not None}
+                                 ('speed_choice', args.speed_choice),
+                                 ('stall_timeout_s', args.stall_timeout_s)) if v is not None}
     if args.trials is not None:
         changes['trials'] = session.trials[:args.trials]
     session = session.replace(**changes) if changes else session

@@ -125,7 +125,12 @@ class ProcessGroup:
         return out
 
     def stop(self, *, timeout_s: float = 8.0) -> dict[str, int | None]:
-        """SIGINT every node, then SIGTERM, then SIGKILL; returns the exit codes."""
+        """SIGINT every node, then SIGTERM, then SIGKILL; returns the exit codes.
+
+        Each SIGINT and SIGTERM is followed by a SIGCONT, so a stopped node (SIGSTOP, ^Z)
+        handles it and exits cleanly (the recorder closing its bag) instead of waiting
+        for the SIGKILL.
+        """
         for n in self.nodes:
             n.expect_exit = True
         for sig, wait in ((signal.SIGINT, timeout_s), (signal.SIGTERM, 3.0),
@@ -136,6 +141,8 @@ class ProcessGroup:
             for n in alive:
                 with contextlib.suppress(ProcessLookupError):
                     os.killpg(n.popen.pid, sig)   # its own session: the node and children
+                    if sig != signal.SIGKILL:     # a stopped node (SIGSTOP, a stall) too:
+                        os.killpg(n.popen.pid, signal.SIGCONT)   # it closes its bag
             deadline = time.monotonic() + wait
             while time.monotonic() < deadline and any(n.popen.poll() is None for n in alive):
                 time.sleep(0.05)

@@ -5,6 +5,12 @@ The runner is itself a small rclpy node on the session's private domain: it publ
 latched ``trial`` events and watches ``vehicle_state_sampled`` and ``step_ack`` to know when a
 trial is over and its bag is closed. Any node that dies fails the run with its output,
 and every process is stopped whatever happens.
+
+In accelerated runs every node is told the run's nodes (``lockstep_graph``), so that it
+acknowledges ``ready`` only once its lock-step streams are matched (`nodes.matching`). A
+trial whose simulated time stops advancing for ``stall_timeout_s`` of wall time (a node
+stopped, hung or starved) fails the run naming the node(s) the lock-step waits for, as
+vehicle_dynamics reports them on /diagnostics.
 """
 
 from __future__ import annotations
@@ -25,14 +31,17 @@ from driver_sim.errors import DriverSimError, ExperimentError
 from driver_sim.experiment.can_session import can_node_parameters, can_processes
 from driver_sim.experiment.domains import check_domain_id, claim_domain
 from driver_sim.experiment.processes import ProcessGroup, isolated_env, use_localhost_dds
-from driver_sim.experiment.session import Session, Trial
+from driver_sim.experiment.session import Session, Trial, check_stall_timeout
 from driver_sim.io.params_file import params_for
 from driver_sim.provenance import git_revision
+from driver_sim.topics import RUNNER_NODE
 from driver_sim.trial_info import TrialInfo
 
 __all__ = ['ExperimentRunner', 'TrialOutcome']
 
 _SESSION_GAP_S = 1.0
+#: Nodes that hold their ``ready`` until their streams are matched (`nodes.matching`).
+_MATCHING_NODES = ('vehicle_dynamics', 'virtual_driver', 'lateral_error_monitor', 'recorder')
 
 
 @dataclass(frozen=True)
@@ -60,11 +69,18 @@ class ExperimentRunner:
         Bag storage.
     progress : callable, optional
         Called with a line of text per event (trial started, finished, ...).
+    stall_timeout_s : float, optional
+        Fail the run when a trial's simulated time (or the recorder's closing of its bag)
+        does not advance for this long [s of wall time]; default the session's
+        ``stall_timeout_s``.
     """
 
     def __init__(self, session: Session, out_dir: str | Path, *, domain_id: int | None = None,
-                 storage: str = 'mcap', progress: Callable[[str], None] | None = None) -> None:
+                 storage: str = 'mcap', progress: Callable[[str], None] | None = None,
+                 stall_timeout_s: float | None = None) -> None:
         self.session = session
+        self.stall_timeout_s = check_stall_timeout(
+            session.stall_timeout_s if stall_timeout_s is None else stall_timeout_s)
         self.out_dir = Path(out_dir)
         #: The domain asked for (None: a free one); the run claims it for its whole length.
         self.domain_id = None if domain_id is None else check_domain_id(domain_id)
@@ -105,8 +121,11 @@ class ExperimentRunner:
             nodes['virtual_driver'] = {'clock_mode': mode}
         if s.steering == 'human':     # CAN hook: the wheel's nodes (experiment.can_session)
             nodes.update(can_node_parameters(s.can))
-        for params in nodes.values():
+        graph = ','.join([*nodes, RUNNER_NODE]) if acc else ''
+        for name, params in nodes.items():
             params['use_sim_time'] = acc
+            if name in _MATCHING_NODES:     # ready only once the lock-step streams match
+                params['lockstep_graph'] = graph
         return nodes
 
     def state_every_ticks(self) -> int:
@@ -236,21 +255,37 @@ class ExperimentRunner:
             if not node.started and time.monotonic() - started > 120.0:
                 raise ExperimentError(
                     f'trial {trial.index} did not start within 120 s; vehicle_dynamics '
-                    "reports on /diagnostics what it waits for (nodes not ready, or a human "
-                    f'wheel sending no steer_cmd); see {self.run_dir / "logs"}')
+                    f'reports: {node.vehicle_status()}; see {self.run_dir / "logs"}')
+            if node.started and node.stalled_s() > self.stall_timeout_s:
+                raise ExperimentError(self._stall_message(node, trial))
         if trial.speed_mps <= 0.0 and node.elapsed_s >= trial.time_limit_s - 1e-6:
             self._say(f'trial {trial.index}: stopped after {trial.time_limit_s:g} s before '
                       'the end of the road (max_duration_s)')
+        stall = self.stall_timeout_s
         if self.accelerated:
-            node.wait_for(lambda: node.recorder_tick >= node.final_tick, group, 60.0,
-                          'the recorder to write the last tick')
+            node.wait_for(lambda: node.recorder_tick >= node.final_tick, group, stall,
+                          'the recorder to write the last tick (stall_timeout_s)')
         else:
             node.spin(0.5)   # let the last real-time messages arrive
         node.publish_trial('end', info)
-        node.wait_for(lambda: node.closed, group, 60.0, 'the recorder to close the bag')
+        node.wait_for(lambda: node.closed, group, stall,
+                      'the recorder to close the bag (stall_timeout_s)')
         wall = time.monotonic() - wall0
         self._say(f'trial {trial.index} done in {wall:.1f} s wall')
         return TrialOutcome(trial, self._find_bag(trial), wall)
+
+    def _stall_message(self, node: Any, trial: Trial) -> str:
+        """Why trial `trial` stalled: the nodes the lock-step waits for, or the vehicle."""
+        t_s = node.sim_time_s
+        where = f' at t = {t_s:.3f} s' if t_s is not None else ''
+        head = (f'trial {trial.index} stalled: simulated time stopped{where} for more than '
+                f'{self.stall_timeout_s:g} s of wall time (stall_timeout_s)')
+        waiting, text = node.vehicle_waiting()
+        if waiting:
+            return (f'{head}; node(s) not answering: {", ".join(waiting)} (vehicle_dynamics '
+                    f'reports: {text}); see {self.run_dir / "logs"}')
+        return (f'{head}; vehicle_dynamics reports: {node.vehicle_status()}; see '
+                f'{self.run_dir / "logs"}')
 
     def _find_bag(self, trial: Trial) -> Path:
         base = self.out_dir / self.session.name.replace(' ', '_')

@@ -7,6 +7,7 @@ import time
 from collections.abc import Callable
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.node import Node
 
@@ -33,6 +34,8 @@ class RunnerNode(Node):
         self._pub = publisher(self, 'trial', mode)
         subscription(self, 'vehicle_state_sampled', self._on_state, mode)
         subscription(self, 'step_ack', self._on_ack, mode)
+        subscription(self, '/diagnostics', self._on_diagnostics, mode)
+        self._vehicle_diag: tuple[float, str, dict[str, str]] | None = None
         self.reset(-1)
 
     def reset(self, trial_index: int) -> None:
@@ -43,6 +46,7 @@ class RunnerNode(Node):
         self.recorder_tick = -1
         self.last_state: VehicleState | None = None
         self._first_stamp_s: float | None = None
+        self._progress_wall = time.monotonic()
 
     def publish_trial(self, event: str, info: TrialInfo) -> None:
         """Latched TrialEvent `event` (start or end) of trial `info`."""
@@ -53,10 +57,42 @@ class RunnerNode(Node):
             return
         self.started = True
         self.last_state = msg
+        self._progress_wall = time.monotonic()
         if self._first_stamp_s is None:
             self._first_stamp_s = convert.seconds(msg.header.stamp)
         if msg.trial_done:
             self.done, self.final_tick = True, int(msg.tick)
+
+    def stalled_s(self) -> float:
+        """Wall time since the vehicle's simulated time last advanced (or the reset) [s]."""
+        return time.monotonic() - self._progress_wall
+
+    @property
+    def sim_time_s(self) -> float | None:
+        """The latest vehicle state's time [s], None before the first."""
+        return None if self.last_state is None else convert.seconds(self.last_state.header.stamp)
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == 'vehicle_dynamics':
+                self._vehicle_diag = (time.monotonic(), status.message,
+                                      {kv.key: kv.value for kv in status.values})
+
+    def vehicle_status(self) -> str:
+        """vehicle_dynamics' latest /diagnostics message, with its age."""
+        if self._vehicle_diag is None:
+            return 'nothing on /diagnostics yet'
+        wall, text, _ = self._vehicle_diag
+        return f'{text!r} ({time.monotonic() - wall:.0f} s ago)'
+
+    def vehicle_waiting(self, silent_s: float = 3.0) -> tuple[tuple[str, ...], str]:
+        """Nodes a stalled lock-step waits for, and vehicle_dynamics' text; the vehicle
+        itself when its 1 Hz /diagnostics have been silent for `silent_s`."""
+        if self._vehicle_diag is None or time.monotonic() - self._vehicle_diag[0] > silent_s:
+            return ('vehicle_dynamics',), f'no /diagnostics from it: {self.vehicle_status()}'
+        _, text, values = self._vehicle_diag
+        nodes = tuple(n for n in values.get('waiting_for_nodes', '').split(',') if n)
+        return nodes, text
 
     @property
     def elapsed_s(self) -> float:

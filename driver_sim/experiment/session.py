@@ -15,6 +15,7 @@ A session file (``params/experiments/*.yaml``)::
     trials:
       - {track: 1, speed_mps: 20.0, width_m: 2.5, road: {seed: 1001}}
     can: {interface: socketcan, channel: can0}   # steering: human; experiment.can_session
+    stall_timeout_s: 30.0      # fail the run if simulated time stops advancing this long
 
 ``speed_mps: 0`` is free speed choice (pedals); such a trial ends at the end of the road.
 Paths are relative to the session file's directory's parent's parent (the repository) when
@@ -36,12 +37,15 @@ from driver_sim.experiment.can_session import CanSection, can_section
 from driver_sim.io.road_spec import RoadSpec
 from driver_sim.trial_info import TRIAL_DEFAULTS
 
-__all__ = ['STEERING_SOURCES', 'Session', 'Trial', 'load_session']
+__all__ = ['DEFAULT_STALL_TIMEOUT_S', 'STEERING_SOURCES', 'Session', 'Trial',
+           'check_stall_timeout', 'load_session']
 
 STEERING_SOURCES = ('human', 'virtual')
 _SESSION_KEYS = ('session', 'description', 'subject', 'steering', 'clock_mode', 'driver',
                  'vehicle', 'warmup_s', 'road', 'trials', 'initial_speed_mps', 'rate_hz',
-                 'state_rate_hz', 'can', 'speed_choice')
+                 'state_rate_hz', 'can', 'speed_choice', 'stall_timeout_s')
+#: Wall time a trial's simulated time may stand still before the run fails [s].
+DEFAULT_STALL_TIMEOUT_S = 30.0
 _TRIAL_KEYS = ('track', 'speed_mps', 'width_m', 'road', 'warmup_s', 'initial_speed_mps',
                'max_duration_s')
 
@@ -132,6 +136,9 @@ class Session:
         Anything else worth recording.
     can : CanSection
         How the human's wheel is reached (``can:``, see experiment.can_session).
+    stall_timeout_s : float
+        The run fails when a trial's simulated time stops advancing (or its bag is not
+        closed) for this long [s of wall time], naming the node(s) that did not answer.
     """
 
     name: str
@@ -148,8 +155,10 @@ class Session:
     source: str = ''
     extra: dict[str, Any] = field(default_factory=dict)
     can: CanSection = field(default_factory=CanSection)
+    stall_timeout_s: float = DEFAULT_STALL_TIMEOUT_S
 
     def __post_init__(self) -> None:
+        check_stall_timeout(self.stall_timeout_s, f'{self.source}: stall_timeout_s')
         if self.steering not in STEERING_SOURCES:
             raise ConfigError(f'{self.source}: steering must be one of '
                               f'{", ".join(STEERING_SOURCES)}, got {self.steering!r}')
@@ -177,6 +186,14 @@ class Session:
     def replace(self, **changes: Any) -> Session:
         """A copy with `changes` (e.g. ``steering='virtual'``), validated again."""
         return dataclasses.replace(self, **changes)
+
+
+def check_stall_timeout(value: Any, what: str = 'stall_timeout_s') -> float:
+    """A stall timeout [s]: finite and > 0, else ConfigError naming `what` and the value."""
+    v = _number(value, f'{what} [s of wall time]', low_open=True)
+    if v > 86400.0:
+        raise ConfigError(f'{what} must be at most 86400 s (a day), got {value!r}')
+    return v
 
 
 def _resolve(path: str, base: Path) -> str:
@@ -342,7 +359,9 @@ def load_session(path: str | Path) -> Session:
         rate_hz=_number(doc.get('rate_hz', 500.0), f'{p}: rate_hz', low_open=True),
         state_rate_hz=_number(doc.get('state_rate_hz', 100.0), f'{p}: state_rate_hz',
                               low_open=True),
-        source=str(p), can=can_section(doc.get('can'), source=str(p), base=p.parent))
+        source=str(p), can=can_section(doc.get('can'), source=str(p), base=p.parent),
+        stall_timeout_s=check_stall_timeout(
+            doc.get('stall_timeout_s', DEFAULT_STALL_TIMEOUT_S), f'{p}: stall_timeout_s'))
 
 
 def _vehicle_width_m(vehicle_file: str) -> float:
