@@ -15,6 +15,7 @@ from driver_sim.errors import ExperimentError
 from driver_sim.experiment.processes import ProcessGroup
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import publisher, subscription
+from driver_sim.topics import RUNNER_NODE
 from driver_sim.trial_info import TrialInfo
 from driver_sim_msgs.msg import StepAck, VehicleState
 
@@ -26,7 +27,7 @@ class RunnerNode(Node):
 
     def __init__(self, context: Context, *, accelerated: bool,
                  poll: Callable[[], None] = lambda: None) -> None:
-        super().__init__('experiment_runner', context=context)
+        super().__init__(RUNNER_NODE, context=context)
         self._poll = poll     # called after every spin_once (the runner's signal check)
         self._executor = rclpy.executors.SingleThreadedExecutor(context=context)
         self._executor.add_node(self)
