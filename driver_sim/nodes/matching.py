@@ -82,14 +82,14 @@ class StreamMatching:
             if name in self._needs.readers:
                 infos = node.get_publishers_info_by_topic(sub.topic_name)
                 readers[name] = EndpointView(sub.get_publisher_count(), _compatible(
-                    infos, lambda other, q=sub.qos_profile: (other, q)))
+                    infos, sub.qos_profile, ours_publishes=False))
         writers = {}
         for pub in node.publishers:
             name = _relative(pub.topic_name)
             if name in self._needs.writers:
                 infos = node.get_subscriptions_info_by_topic(pub.topic_name)
                 writers[name] = EndpointView(pub.get_subscription_count(), _compatible(
-                    infos, lambda other, q=pub.qos_profile: (q, other)))
+                    infos, pub.qos_profile, ours_publishes=True))
         return unmatched_streams(self._needs, readers, writers)
 
     def _poll(self) -> None:
@@ -114,9 +114,9 @@ def _relative(name: str) -> str:
     return name[1:] if name[1:] in TOPICS else name
 
 
-def _compatible(infos: list[Any], pair: Callable[[Any], tuple[Any, Any]]) -> tuple[str, ...]:
-    """Node names of the endpoints in `infos` whose QoS can match ours (`pair` orders the
-    profiles as (publisher, subscription)).
+def _compatible(infos: list[Any], ours: Any, *, ours_publishes: bool) -> tuple[str, ...]:
+    """Node names of the endpoints in `infos` whose QoS can match `ours` (the QoS of our
+    publisher if `ours_publishes`, else of our subscription).
 
     Only reliability and durability decide: the graph reports a remote endpoint's unset
     deadline and liveliness lease as infinite, which ``qos_check_compatible`` then takes
@@ -124,7 +124,8 @@ def _compatible(infos: list[Any], pair: Callable[[Any], tuple[Any, Any]]) -> tup
     """
     out = []
     for info in infos:
-        pub_qos, sub_qos = pair(info.qos_profile)
+        pub_qos, sub_qos = (ours, info.qos_profile) if ours_publishes else (info.qos_profile,
+                                                                            ours)
         best_effort_to_reliable = (pub_qos.reliability == ReliabilityPolicy.BEST_EFFORT
                                    and sub_qos.reliability == ReliabilityPolicy.RELIABLE)
         volatile_to_latched = (pub_qos.durability == DurabilityPolicy.VOLATILE
