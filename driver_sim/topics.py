@@ -34,8 +34,8 @@ from dataclasses import dataclass
 
 from driver_sim.errors import ConfigError
 
-__all__ = ['QOS_CLASSES', 'RECORDED_TOPICS', 'RUNNER_NODE', 'TOPICS', 'StreamNeeds', 'Topic',
-           'matched_streams', 'topic']
+__all__ = ['MATCHING_NODES', 'QOS_CLASSES', 'RECORDED_TOPICS', 'RUNNER_NODE', 'TOPICS',
+           'StreamNeeds', 'Topic', 'matched_streams', 'topic']
 
 QOS_CLASSES = ('stream', 'latched', 'ack', 'default')
 
@@ -127,6 +127,11 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic('pedal_target', _MSGS + 'Pedals', 'stream', "wheel emulator's pedal positions",
           recorded=False),
 )}
+
+#: The nodes named in the publishers/subscribers columns, the runner's own node aside: each
+#: holds its ``ready`` until its streams are matched (parameter ``lockstep_graph``).
+MATCHING_NODES: tuple[str, ...] = tuple(sorted(
+    {n for t in TOPICS.values() for n in (*t.publishers, *t.subscribers)} - {RUNNER_NODE}))
 
 #: The topics of a trial's bag, in bag order.
 RECORDED_TOPICS: tuple[str, ...] = tuple(t.name for t in TOPICS.values() if t.recorded)

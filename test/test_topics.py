@@ -38,3 +38,10 @@ def test_unknown_topics_and_qos_classes_are_errors_naming_them():
         topic('vehicle_sate')
     with pytest.raises(ConfigError, match=r"QoS class must be one of .*, got 'fast'"):
         Topic('x', 'std_msgs/msg/Empty', 'fast', 'never')
+
+
+def test_the_nodes_that_wait_for_matched_streams_are_the_tables():
+    from driver_sim.topics import MATCHING_NODES
+
+    assert MATCHING_NODES == ('lateral_error_monitor', 'recorder', 'vehicle_dynamics',
+                              'virtual_driver')

@@ -34,14 +34,12 @@ from driver_sim.experiment.processes import ProcessGroup, isolated_env, use_loca
 from driver_sim.experiment.session import Session, Trial, check_stall_timeout
 from driver_sim.io.params_file import params_for
 from driver_sim.provenance import git_revision
-from driver_sim.topics import RUNNER_NODE
+from driver_sim.topics import MATCHING_NODES, RUNNER_NODE
 from driver_sim.trial_info import TrialInfo
 
 __all__ = ['ExperimentRunner', 'TrialOutcome']
 
 _SESSION_GAP_S = 1.0
-#: Nodes that hold their ``ready`` until their streams are matched (`nodes.matching`).
-_MATCHING_NODES = ('vehicle_dynamics', 'virtual_driver', 'lateral_error_monitor', 'recorder')
 
 
 @dataclass(frozen=True)
@@ -124,7 +122,7 @@ class ExperimentRunner:
         graph = ','.join([*nodes, RUNNER_NODE]) if acc else ''
         for name, params in nodes.items():
             params['use_sim_time'] = acc
-            if name in _MATCHING_NODES:     # ready only once the lock-step streams match
+            if name in MATCHING_NODES:     # ready only once the lock-step streams match
                 params['lockstep_graph'] = graph
         return nodes
 
