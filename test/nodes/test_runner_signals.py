@@ -12,7 +12,8 @@ import time
 from pathlib import Path
 
 import pytest
-from ros_helpers import PARAMS, new_domain_id
+from ros_helpers import PARAMS, Probe, new_domain_id
+from rosgraph_msgs.msg import Clock
 
 from driver_sim.io.trial_data import load_trial
 
@@ -57,17 +58,22 @@ def _start(tmp: Path) -> tuple[subprocess.Popen[bytes], list[int], Path]:
         """))
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                ROS_LOG_DIR=str(tmp / 'roslog'))
+    domain = new_domain_id()
     runner = subprocess.Popen([sys.executable, '-m', 'driver_sim.cli', 'experiment', 'run',
                                str(session), '--out', str(tmp / 'out'), '--domain-id',
-                               str(new_domain_id())], env=env, stdout=subprocess.DEVNULL,
+                               str(domain)], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.PIPE)
     bag_dir = tmp / 'out' / 'long' / 'trial_00_track_01'
-    deadline = time.monotonic() + 120.0
-    while not list(bag_dir.glob('*.mcap')):
-        assert runner.poll() is None, runner.stderr.read().decode() if runner.stderr else ''
-        assert time.monotonic() < deadline, 'the trial did not start'
-        time.sleep(0.2)
-    time.sleep(3.0)                          # driving now
+    probe = Probe(domain)      # driving: /clock 2 s past the trial's start (t0 = 1 s)
+    try:
+        clock = probe.collect(Clock, '/clock', 10)
+        deadline = time.monotonic() + 180.0
+        while not (clock and clock[-1].clock.sec >= 3):
+            assert runner.poll() is None, runner.stderr.read().decode() if runner.stderr else ''
+            assert time.monotonic() < deadline, 'the trial did not start'
+            probe.spin_for(0.2)
+    finally:
+        probe.close()
     nodes = _alive(_children(runner.pid))
     assert len(nodes) >= 5, nodes            # road, vehicle, monitor, driver, recorder
     return runner, nodes, bag_dir
