@@ -13,10 +13,9 @@ from pathlib import Path
 
 import pytest
 from ros_helpers import PARAMS, Probe, new_domain_id
+from rosgraph_msgs.msg import Clock
 
 from driver_sim.io.trial_data import load_trial
-from driver_sim.nodes.common import stream_qos
-from driver_sim_msgs.msg import VehicleState
 
 pytestmark = pytest.mark.ros
 
@@ -65,20 +64,16 @@ def _start(tmp: Path) -> tuple[subprocess.Popen[bytes], list[int], Path]:
                                str(domain)], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.PIPE)
     bag_dir = tmp / 'out' / 'long' / 'trial_00_track_01'
-    deadline = time.monotonic() + 120.0
-    while not list(bag_dir.glob('*.mcap')):
-        assert runner.poll() is None, runner.stderr.read().decode() if runner.stderr else ''
-        assert time.monotonic() < deadline, 'the trial did not start'
-        time.sleep(0.2)
-    # driving now: a listener on the run's domain has seen 3 s of vehicle states
-    probe = Probe(domain)
+    probe = Probe(domain)      # driving: /clock 2 s past the trial's start (t0 = 1 s)
     try:
-        states = probe.collect(VehicleState, 'vehicle_state', stream_qos('accelerated'))
-        probe.spin_until(lambda: len(states) >= 300 or runner.poll() is not None, 120.0,
-                         '300 vehicle states')
+        clock = probe.collect(Clock, '/clock', 10)
+        deadline = time.monotonic() + 180.0
+        while not (clock and clock[-1].clock.sec >= 3):
+            assert runner.poll() is None, runner.stderr.read().decode() if runner.stderr else ''
+            assert time.monotonic() < deadline, 'the trial did not start'
+            probe.spin_for(0.2)
     finally:
         probe.close()
-    assert runner.poll() is None, runner.stderr.read().decode() if runner.stderr else ''
     nodes = _alive(_children(runner.pid))
     assert len(nodes) >= 5, nodes            # road, vehicle, monitor, driver, recorder
     return runner, nodes, bag_dir
