@@ -16,8 +16,8 @@ import pytest
 from numpy.testing import assert_allclose
 from rclpy.serialization import deserialize_message, serialize_message
 
+from driver_sim.core.driver_step import DriverSample
 from driver_sim.core.lateral_error import LateralErrorSample
-from driver_sim.core.lqr_driver import DriverStep
 from driver_sim.core.road import Road
 from driver_sim.io.bag import typestore
 from driver_sim.nodes import convert
@@ -92,13 +92,14 @@ def test_lateral_error_carries_the_sample_and_the_live_figures():
     assert (off.lateral_error_m, off.buzzer_time_s, off.lane_departure) == (-0.81, 1.25, True)
 
 
-def test_driver_internals_carries_the_driver_step():
-    step = DriverStep(steer_wheel_angle_rad=0.1, held_input_rad=0.09, steer_offset_rad=0.0,
-                      lqr_output_rad=0.2, nms_input_rad=0.15, noise_rad=-0.01, saturated=True)
+def test_driver_internals_carries_the_driver_sample():
     offsets = np.linspace(-0.5, 0.5, 81)
-    msg = _wire(convert.driver_internals(step, stamp_msg=convert.stamp(1.0), model='G_VII',
-                                         speed_mps=20.0, spacing_m=1.0, s_p0_m=55.0,
-                                         offsets_m=offsets))
+    sample = DriverSample(time_s=1.0, steer_wheel_angle_rad=0.1, steer_wheel_rate_radps=2.0,
+                          held_input_rad=0.09, steer_offset_rad=0.0, lqr_output_rad=0.2,
+                          nms_input_rad=0.15, noise_rad=-0.01, saturated=True,
+                          preview_offsets_m=offsets, s_p0_m=55.0, design_speed_mps=20.0,
+                          preview_spacing_m=1.0, pedals=None, target_speed_mps=None)
+    msg = _wire(convert.driver_internals(sample, stamp_msg=convert.stamp(1.0), model='G_VII'))
     assert (msg.model, msg.design_speed_mps, msg.preview_spacing_m, msg.s_p0_m) == \
         ('G_VII', 20.0, 1.0, 55.0)
     assert (msg.steer_wheel_angle_rad, msg.lqr_output_rad, msg.nms_input_rad, msg.noise_rad,
