@@ -132,14 +132,18 @@ def _assert_complete(bag: Path, duration_s: float) -> None:
     assert internals['time_s'].size == n_ticks // 25, 'driver_internals incomplete'
 
 
-@pytest.mark.parametrize('run', range(5))
+#: Runs in `make test` (each ~40 s); DRIVER_SIM_STARTUP_RACE_RUNS=20 repeats the hand check.
+RUNS = int(os.environ.get('DRIVER_SIM_STARTUP_RACE_RUNS', '2'))
+
+
+@pytest.mark.parametrize('run', range(RUNS))
 def test_extra_participants_before_and_during_the_run_cannot_race_its_start(tmp_path, run):
     domain = new_domain_id()
     before = _Extra(domain, tmp_path / 'extra_before.log')
     during: list[_Extra] = []
     in_process: list[_InProcess] = []
     before.wait_up()
-    delay_s = (0.3, 1.0, 2.0, 3.0, 5.0)[run]        # join at different phases of the start
+    delay_s = (0.3, 2.0, 1.0, 5.0, 3.0)[run % 5]     # join at different phases of the start
 
     def join_during() -> None:
         time.sleep(delay_s)
