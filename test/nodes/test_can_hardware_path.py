@@ -176,13 +176,14 @@ def test_torque_step_moves_the_column_as_its_closed_loop_dynamics_say(nodes, pro
         assert run['guard']['guard_trips'] >= 1 and run['guard']['guard_cut']
         assert run['guard']['guard_generated_j'] > 0.25  # the motor, not the hand, gave it
         assert np.all(torque[tr['t_s'] > run['trip_s'] + 0.5] == 0.0)
-    elif delay_s <= 0.03:                            # well within it: the closed loop
+    elif delay_s <= 0.03 and run['guard'].get('torque_timeouts', 0) == 0:
+        # well within the margin, and no torque-watchdog cut: the closed loop settles at
+        # T / K_col. When the bridge's watchdog cut the motor for a demand > 20 ms late (as a
+        # rig's does) the column runs free under the hand for that while (seen: steady state
+        # 0.121 vs 0.109 on a quiet machine, a peak of 0.48 rad beside a CPU hog); then only
+        # the law of every demand, asserted above, holds.
         assert np.max(np.abs(angle[on])) < 3.0 * X_SS
-        if run['guard'].get('torque_timeouts', 0) == 0:
-            # T / K_col; not when the bridge's torque watchdog cut the motor for a demand
-            # > 20 ms late (as a rig's does: the column then runs free under the hand; seen
-            # once on a quiet machine, steady state 0.121 vs 0.109)
-            assert np.mean(angle[on & (t > 1.5)]) == pytest.approx(X_SS, rel=0.1)
+        assert np.mean(angle[on & (t > 1.5)]) == pytest.approx(X_SS, rel=0.1)
 
 
 class DelayLine:
