@@ -23,6 +23,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 from driver_sim.errors import BagFormatError, ConfigError
+from driver_sim.io.bag_paths import PARTIAL_SUFFIX
 from driver_sim.topics import RECORDED_TOPICS, TOPICS
 from driver_sim.trial_info import TrialInfo
 
@@ -32,6 +33,7 @@ __all__ = [
     'TOPIC_TYPES',
     'TRIAL_METADATA_KEY',
     'BagWriter',
+    'partial_dir',
     'interface_dir',
     'read_bag_metadata',
     'typestore',
@@ -86,6 +88,13 @@ class BagWriter:
     commits. Both use rosbags internals (``Writer.storage``), pinned at 0.11.9 and tested
     by ``test/io/test_bag.py``. After a kill, ``driver-sim bag salvage`` rebuilds the bag.
 
+    The bag is written under a temporary name in the same directory,
+    ``<name>.partial/<name>``, and moved to `path` only by a successful `close`: a run
+    that fails (a crash, a full disk, a kill, ``close(failed=True)``) leaves its data
+    there for ``driver-sim bag salvage``, never at `path`, so the same command run again
+    finds `path` free. (``<name>.partial.2`` and so on if an older one is there; partial
+    directories are never deleted, and bag discovery skips them.)
+
     Parameters
     ----------
     path : str or Path
@@ -105,7 +114,10 @@ class BagWriter:
         self.path, self.storage = Path(path), storage
         if self.path.exists():
             raise ConfigError(f'{self.path} exists already, not overwriting')
-        self._writer = Writer(self.path, version=9, storage_plugin=STORAGES[storage])
+        #: Where the bag is while it is written (and stays if the run fails).
+        self.partial_path = partial_dir(self.path) / self.path.name
+        self.partial_path.parent.mkdir(parents=True)
+        self._writer = Writer(self.partial_path, version=9, storage_plugin=STORAGES[storage])
         for k, v in (custom_data or {}).items():
             self._writer.set_custom_data(k, v)
         self._writer.open()
@@ -137,10 +149,42 @@ class BagWriter:
         else:
             store.conn.commit()
 
-    def close(self) -> None:
-        """Finish the bag (index, summary, metadata.yaml)."""
+    def close(self, *, failed: bool = False) -> Path:
+        """Finish the bag (index, summary, metadata.yaml) and move it to `path`.
+
+        Parameters
+        ----------
+        failed : bool, optional
+            The run failed: finish the bag but leave it under its partial name.
+
+        Returns
+        -------
+        Path
+            Where the bag is now: `path`, or `partial_path` if `failed`.
+        """
         if self._writer.storage is not None:
             self._writer.close()
+        if failed or not self.partial_path.exists():
+            return self.partial_path
+        self.partial_path.rename(self.path)      # same directory: atomic
+        self.partial_path.parent.rmdir()
+        return self.path
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, exc_type: object, *_: object) -> None:
+        self.close(failed=exc_type is not None)
+
+
+def partial_dir(path: str | Path) -> Path:
+    """A free ``<name>.partial`` (``.partial.2``, ...) beside `path` for writing it."""
+    p = Path(path)
+    d, n = p.with_name(f'{p.name}{PARTIAL_SUFFIX}'), 1
+    while d.exists():
+        n += 1
+        d = p.with_name(f'{p.name}{PARTIAL_SUFFIX}.{n}')
+    return d
 
 
 #: Offset of a chunk record's uncompressed_crc field from the record's start (MCAP spec:

@@ -3,13 +3,24 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 from driver_sim.errors import ConfigError
 
-__all__ = ['BagSearch', 'expand_bags', 'find_bags', 'storage_files']
+__all__ = ['PARTIAL_SUFFIX', 'BagSearch', 'expand_bags', 'find_bags', 'is_partial',
+           'storage_files']
+
+#: A bag being written, or left by a failed run (io.bag.BagWriter): ``<name>.partial``.
+PARTIAL_SUFFIX = '.partial'
+
+
+def is_partial(d: Path) -> bool:
+    """Whether `d` is a partial directory (``x.partial``, ``x.partial.2``): a bag being
+    written, or the data of a failed run (for ``driver-sim bag salvage``)."""
+    return re.fullmatch(r'.+\.partial(\.[0-9]+)?', d.name) is not None
 
 
 def storage_files(d: Path) -> list[Path]:
@@ -56,6 +67,10 @@ def find_bags(paths: Iterable[str | Path]) -> BagSearch:
             return True
         found = False
         for sub in sorted(x for x in d.iterdir() if x.is_dir()):
+            if is_partial(sub):    # a failed or unfinished recording: salvage, not data
+                ignored.append((sub, 'unfinished or failed recording; driver-sim bag '
+                                'salvage it to use its data'))
+                continue
             found = walk(sub) or found
         files = storage_files(d)
         if files and not found:

@@ -24,6 +24,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from driver_sim.errors import BagFormatError, ConfigError
 from driver_sim.io.bag import TRIAL_METADATA_KEY
+from driver_sim.io.bag_paths import is_partial
 from driver_sim.trial_info import TrialInfo
 
 __all__ = ['SalvageReport', 'SkippedRegion', 'salvage_bag']
@@ -234,9 +235,15 @@ def salvage_bag(bag: str | Path, out: str | Path | None = None) -> SalvageReport
         If `out` exists already.
     """
     src = Path(bag)
+    if not src.exists():     # a failed run's bag: under <name>.partial (io.bag.BagWriter)
+        left = sorted((d / src.name for d in src.parent.glob(f'{src.name}.partial*')
+                       if is_partial(d) and (d / src.name).is_dir()),
+                      key=lambda d: d.stat().st_mtime)
+        src = left[-1] if left else src
     if not src.is_dir():
         raise BagFormatError(f'{src} is not a bag directory')
-    dst = Path(out) if out is not None else src.with_name(src.name + '_salvaged')
+    beside = src.parent if not is_partial(src.parent) else src.parent.parent  # a failed run's
+    dst = Path(out) if out is not None else beside / f'{src.name}_salvaged'
     if dst.exists():
         raise ConfigError(f'{dst} exists already, not overwriting; pass another --out')
     kind, path = _storage_file(src)

@@ -99,52 +99,53 @@ def write_simulation_bag(result: SimulationResult | FreeSpeedResult, road: Road,
     def write(topic: str, t: float, msg: Any) -> None:
         writer.write(topic, int(round(t * 1e9)), store.serialize_cdr(msg, TOPIC_TYPES[topic]))
 
-    write('trial', t0, types[TOPIC_TYPES['trial']](
-        header=header(t0), session=info.session, trial_index=info.trial_index, event='start',
-        speed_mps=info.speed_mps, warmup_s=info.warmup_s, metadata_json=info.to_json()))
-    write('road', t0, types[TOPIC_TYPES['road']](
-        header=header(t0), trial_index=0, name=road.name, x0_m=road.x0_m, y0_m=road.y0_m,
-        s_m=road.s_m.copy(), heading_rad=road.heading_rad.copy(), width_m=road.width_m.copy(),
-        vehicle_width_m=vehicle_width_m, metadata_json=json.dumps(road.metadata, default=float)))
-    margin = lane_margin_m(result.lane_width_m, vehicle_width_m)
-    throttle = ((result.throttle_ratio - result.brake_ratio).tolist() if free
-                else [0.0] * n)     # phi held over the step ending at each state
-    out = lane_departure(result.lateral_error_m, result.lane_width_m, vehicle_width_m)
-    warm = ~counted_samples(result.time_s, t0, warmup_s)
-    period = result.sample_period_s
-    for k, t in enumerate(result.time_s.tolist()):
-        steer = float(result.steer_wheel_angle_rad[k])
-        write('vehicle_state', t, types[TOPIC_TYPES['vehicle_state']](
-            header=header(t), trial_index=0, tick=k, x_m=float(result.x_m[k]),
-            y_m=float(result.y_m[k]), yaw_rad=float(result.yaw_rad[k]),
-            lateral_velocity_mps=float(result.lateral_velocity_mps[k]),
-            yaw_rate_radps=float(result.yaw_rate_radps[k]), speed_mps=float(speed[k]),
-            longitudinal_accel_mps2=0.0,
-            steer_wheel_angle_rad=float(result.steer_wheel_angle_rad[k - 1]) if k else 0.0,
-            throttle=throttle[k - 1] if k else 0.0, steer_input_stale=False,
-            trial_done=False))
-        if free:
-            write('pedals', t, types[TOPIC_TYPES['pedals']](
-                header=header(t), throttle_ratio=float(result.throttle_ratio[k]),
-                brake_ratio=float(result.brake_ratio[k]), stale=False))
-        write('steer_cmd', t, types[TOPIC_TYPES['steer_cmd']](
-            header=header(t), source=1, steer_wheel_angle_rad=steer,
-            steer_wheel_rate_radps=float(result.steer_wheel_rate_radps[k]), stale=False))
-        write('driver_internals', t, types[TOPIC_TYPES['driver_internals']](
-            header=header(t), model=driver.driver.model, design_speed_mps=float(design[k]),
-            preview_spacing_m=float(design[k]) * period, s_p0_m=float(result.s_p0_m[k]),
-            preview_offsets_m=result.preview_offsets_m[k].copy(),
-            lqr_output_rad=float(result.lqr_output_rad[k]),
-            nms_input_rad=float(result.nms_input_rad[k]), noise_rad=float(result.noise_rad[k]),
-            steer_wheel_angle_rad=steer, saturated=bool(result.saturated[k])))
-        write('lateral_error', t, types[TOPIC_TYPES['lateral_error']](
-            header=header(t), s_m=float(result.s_m[k]),
-            lateral_error_m=float(result.lateral_error_m[k]),
-            heading_error_rad=float(result.heading_error_rad[k]),
-            lane_width_m=float(result.lane_width_m[k]), lane_margin_m=float(margin[k]),
-            lane_departure=bool(out[k]), p95_lateral_error_m=0.0, p95_heading_error_rad=0.0,
-            buzzer_time_s=0.0, warmup=bool(warm[k])))
-    writer.close()
+    with writer:     # a failure leaves the data under <path>.partial, path free
+        write('trial', t0, types[TOPIC_TYPES['trial']](
+            header=header(t0), session=info.session, trial_index=info.trial_index, event='start',
+            speed_mps=info.speed_mps, warmup_s=info.warmup_s, metadata_json=info.to_json()))
+        write('road', t0, types[TOPIC_TYPES['road']](
+            header=header(t0), trial_index=0, name=road.name, x0_m=road.x0_m, y0_m=road.y0_m,
+            s_m=road.s_m.copy(), heading_rad=road.heading_rad.copy(), width_m=road.width_m.copy(),
+            vehicle_width_m=vehicle_width_m,
+            metadata_json=json.dumps(road.metadata, default=float)))
+        margin = lane_margin_m(result.lane_width_m, vehicle_width_m)
+        throttle = ((result.throttle_ratio - result.brake_ratio).tolist() if free
+                    else [0.0] * n)     # phi held over the step ending at each state
+        out = lane_departure(result.lateral_error_m, result.lane_width_m, vehicle_width_m)
+        warm = ~counted_samples(result.time_s, t0, warmup_s)
+        period = result.sample_period_s
+        for k, t in enumerate(result.time_s.tolist()):
+            steer = float(result.steer_wheel_angle_rad[k])
+            write('vehicle_state', t, types[TOPIC_TYPES['vehicle_state']](
+                header=header(t), trial_index=0, tick=k, x_m=float(result.x_m[k]),
+                y_m=float(result.y_m[k]), yaw_rad=float(result.yaw_rad[k]),
+                lateral_velocity_mps=float(result.lateral_velocity_mps[k]),
+                yaw_rate_radps=float(result.yaw_rate_radps[k]), speed_mps=float(speed[k]),
+                longitudinal_accel_mps2=0.0,
+                steer_wheel_angle_rad=float(result.steer_wheel_angle_rad[k - 1]) if k else 0.0,
+                throttle=throttle[k - 1] if k else 0.0, steer_input_stale=False,
+                trial_done=False))
+            if free:
+                write('pedals', t, types[TOPIC_TYPES['pedals']](
+                    header=header(t), throttle_ratio=float(result.throttle_ratio[k]),
+                    brake_ratio=float(result.brake_ratio[k]), stale=False))
+            write('steer_cmd', t, types[TOPIC_TYPES['steer_cmd']](
+                header=header(t), source=1, steer_wheel_angle_rad=steer,
+                steer_wheel_rate_radps=float(result.steer_wheel_rate_radps[k]), stale=False))
+            write('driver_internals', t, types[TOPIC_TYPES['driver_internals']](
+                header=header(t), model=driver.driver.model, design_speed_mps=float(design[k]),
+                preview_spacing_m=float(design[k]) * period, s_p0_m=float(result.s_p0_m[k]),
+                preview_offsets_m=result.preview_offsets_m[k].copy(),
+                lqr_output_rad=float(result.lqr_output_rad[k]),
+                nms_input_rad=float(result.nms_input_rad[k]), noise_rad=float(result.noise_rad[k]),
+                steer_wheel_angle_rad=steer, saturated=bool(result.saturated[k])))
+            write('lateral_error', t, types[TOPIC_TYPES['lateral_error']](
+                header=header(t), s_m=float(result.s_m[k]),
+                lateral_error_m=float(result.lateral_error_m[k]),
+                heading_error_rad=float(result.heading_error_rad[k]),
+                lane_width_m=float(result.lane_width_m[k]), lane_margin_m=float(margin[k]),
+                lane_departure=bool(out[k]), p95_lateral_error_m=0.0, p95_heading_error_rad=0.0,
+                buzzer_time_s=0.0, warmup=bool(warm[k])))
     return Path(path)
 
 

@@ -115,11 +115,22 @@ class TrialRecorder:
             self.bag.flush()
             self._flushed_ns = dict(self.last_ns)
 
-    def close(self) -> Path | None:
-        """Finish the open bag, if any; returns its path."""
+    def close(self, *, failed: bool = False) -> Path | None:
+        """Finish the open bag, if any; returns where it is.
+
+        A finished trial's bag goes to its name; with `failed` (the trial did not end: a
+        crash, an interrupted run, a write error) it stays under ``<name>.partial`` for
+        salvage, so a re-run finds the name free (`io.bag.BagWriter`).
+        """
         if self.bag is None:
             return None
         bag, self.bag = self.bag, None
-        bag.close()
-        self.bags_closed.append(bag.path)
-        return bag.path
+        try:
+            path = bag.close(failed=failed)
+        except OSError:
+            if not failed:
+                raise
+            return bag.partial_path     # a full disk: the flushed data is all there is
+        if not failed:
+            self.bags_closed.append(path)
+        return path

@@ -93,7 +93,9 @@ def test_killed_writer_keeps_everything_up_to_its_last_flush(tmp_path, storage):
     ticks = load_trial(report.output).stream('vehicle_state')['tick']
     assert ticks.size >= flushed            # everything flushed, and maybe more
     assert ticks.tolist() == list(range(ticks.size))
-    assert (path / f'killed.{"mcap" if storage == "mcap" else "db3"}').exists()  # untouched
+    assert not path.exists()      # a killed writer never takes the bag's name
+    left = tmp_path / 'killed.partial' / 'killed'
+    assert (left / f'killed.{"mcap" if storage == "mcap" else "db3"}').exists()  # untouched
 
 
 def test_truncated_mcap_is_reported_and_salvageable(tmp_path):
