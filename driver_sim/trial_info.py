@@ -42,8 +42,9 @@ class TrialInfo:
     Attributes
     ----------
     run_id : str
-        The run that published the event ('' before runs had ids). Reserved: nodes will
-        refuse trial events of another run (issue 10).
+        The experiment run that published the event (uuid4 hex; '' standalone and in bags
+        from before runs had ids). A node given a ``run_id`` ignores trial events of any
+        other run (`nodes.common.RunFilter`).
     session : str
         Session id ('standalone' for a recorder with no runner, 'simulation' offline).
     trial_index : int

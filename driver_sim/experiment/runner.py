@@ -20,6 +20,7 @@ import os
 import signal
 import threading
 import time
+import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,8 +33,9 @@ from driver_sim.experiment.can_session import can_node_parameters, can_processes
 from driver_sim.experiment.domains import check_domain_id, claim_domain
 from driver_sim.experiment.processes import ProcessGroup, isolated_env, use_localhost_dds
 from driver_sim.experiment.session import Session, Trial, check_stall_timeout
+from driver_sim.io.bag_paths import is_partial
 from driver_sim.io.param_schema import DRIVER
-from driver_sim.io.params_file import params_for
+from driver_sim.io.params_file import load_params, params_for
 from driver_sim.provenance import git_revision
 from driver_sim.topics import MATCHING_NODES, RUNNER_NODE
 from driver_sim.trial_info import TrialInfo
@@ -90,10 +92,28 @@ class ExperimentRunner:
         self.processes: ProcessGroup | None = None
         self.cpu_seconds: dict[str, float] = {}
         period = DRIVER['sample_period_s'].default     # the driver's T; DriverParams' default
+        #: This run's id: every node it starts gets it (``run_id``) and takes trial events
+        #: of this id only; every trial event and bag carries it (TrialInfo.run_id).
+        self.run_id = uuid.uuid4().hex
+        for path in self.parameter_files():     # strict: unknown sections/keys, exit 2
+            load_params(path)
         self.period_s = float(params_for(session.driver).get('sample_period_s', period)) \
             if session.steering == 'virtual' else period
 
     # -- parameters -------------------------------------------------------------------
+    def parameter_files(self) -> list[str]:
+        """The session's parameter files the nodes are given (vehicle, driver, speed choice,
+        the CAN section's driver)."""
+        s = self.session
+        files = [s.vehicle]
+        if s.steering == 'virtual':
+            files.append(s.driver)
+        if s.speed_choice:
+            files.append(s.speed_choice)
+        if s.steering == 'human' and s.can.driver:
+            files.append(s.can.driver)
+        return files
+
     def node_parameters(self) -> dict[str, dict[str, Any]]:
         """Parameters of every node the runner starts (also recorded in each bag)."""
         s, acc = self.session, self.accelerated
@@ -124,6 +144,7 @@ class ExperimentRunner:
         graph = ','.join([*nodes, RUNNER_NODE]) if acc else ''
         for name, params in nodes.items():
             params['use_sim_time'] = acc
+            params['run_id'] = self.run_id
             if name in MATCHING_NODES:     # ready only once the lock-step streams match
                 params['lockstep_graph'] = graph
         return nodes
@@ -157,7 +178,7 @@ class ExperimentRunner:
                          **params_for(s.speed_choice, 'virtual_driver').get('speed_choice', {})}
                         if s.speed_choice else {})
         return TrialInfo(
-            session=s.name, trial_index=trial.index, track=trial.track,
+            run_id=self.run_id, session=s.name, trial_index=trial.index, track=trial.track,
             speed_mps=trial.speed_mps, width_m=trial.width_m, warmup_s=trial.warmup_s,
             initial_speed_mps=trial.initial_speed_mps, max_duration_s=trial.max_duration_s,
             duration_s=trial.duration_s, time_limit_s=trial.time_limit_s, start_time_s=t0_s,
@@ -289,7 +310,9 @@ class ExperimentRunner:
 
     def _find_bag(self, trial: Trial) -> Path:
         base = self.out_dir / self.session.name.replace(' ', '_')
-        candidates = sorted(base.glob(f'trial_{trial.index:02d}_track_{trial.track:02d}*'))
+        name = f'trial_{trial.index:02d}_track_{trial.track:02d}'
+        candidates = sorted(p for p in base.glob(f'{name}*')
+                            if not is_partial(p))     # a failed run's data, for salvage
         if not candidates:
             raise ExperimentError(f'no bag for trial {trial.index} under {base}')
         return candidates[-1]

@@ -10,8 +10,10 @@ One file format serves the nodes (``--ros-args --params-file``) and the offline 
 Keys are the dataclass field names (unit in the name, SI); their types, defaults, units and
 ranges are the dataclasses' (`driver_sim.io.param_schema`), and the nodes declare and build
 them through the same schema, so one file gives one object offline and in the graph.
-Unknown keys, missing required keys, wrongly typed values and values out of range are errors
-that name the file, the key and the fix.
+Sections that name no node, keys the node does not declare (`io.node_schema`), missing
+required keys, wrongly typed values and values out of range are errors that name the file,
+the key and the fix; `load_params` is the one reader of these files, offline, in the
+experiment runner and in each node at start-up.
 """
 
 from __future__ import annotations
@@ -26,14 +28,17 @@ from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.vehicle_model import VehicleParams
 from driver_sim.errors import ConfigError
+from driver_sim.io.node_schema import NODE_SCHEMAS, names_of_any
 from driver_sim.io.param_schema import DRIVER, SPEED_CHOICE, VEHICLE, DriverSetup
 
 __all__ = [
     'DRIVER_KEYS',
     'SPEED_CHOICE_KEYS',
     'VEHICLE_KEYS',
+    'check_section',
     'driver_mapping',
     'driver_setup_from_mapping',
+    'flat_names',
     'load_params',
     'params_for',
     'speed_choice_defaults',
@@ -66,7 +71,8 @@ def load_params(path: str | Path) -> dict[str, dict[str, Any]]:
     Raises
     ------
     ConfigError
-        If the file is missing, not YAML, or not in the ``node: ros__parameters:`` form.
+        If the file is missing, not YAML, or not in the ``node: ros__parameters:`` form,
+        or a section names no node or a key its node does not declare (`check_section`).
     """
     p = Path(path)
     try:
@@ -83,7 +89,57 @@ def load_params(path: str | Path) -> dict[str, dict[str, Any]]:
             raise ConfigError(f'{p}: entry {node!r} needs a ros__parameters: mapping '
                               '(see params/vehicle.yaml for the layout)')
         out[str(node)] = dict(body['ros__parameters'])
+    for node, params in out.items():
+        check_section(node, params, source=str(p))
     return out
+
+
+def flat_names(params: Mapping[str, Any], prefix: str = '') -> list[str]:
+    """Parameter names of a ``ros__parameters`` mapping (nested mappings: ``a.b``)."""
+    names: list[str] = []
+    for key, value in params.items():
+        if isinstance(value, Mapping):
+            names += flat_names(value, f'{prefix}{key}.')
+        else:
+            names.append(f'{prefix}{key}')
+    return names
+
+
+def check_section(node: str, params: Mapping[str, Any], *, source: str) -> None:
+    """Refuse a section that names no node, or a key its node does not declare.
+
+    The one check of every parameter file, offline and in the graph (the runner before
+    any node starts, each node at start-up): `io.node_schema.NODE_SCHEMAS` lists what each
+    node declares; a ``/**`` (or other wildcard) key must be declared by some node.
+
+    Parameters
+    ----------
+    node : str
+        The section (``virtual_driver``, ``/virtual_driver``, ``/**``).
+    params : Mapping
+        Its ``ros__parameters``.
+    source : str
+        For messages (the file).
+
+    Raises
+    ------
+    ConfigError
+        Naming the section or key(s) and listing the valid names.
+    """
+    name = node.lstrip('/')
+    if '*' in node:
+        valid = names_of_any()
+        where = f'section {node!r} (every node)'
+    else:
+        if name not in NODE_SCHEMAS:
+            raise ConfigError(f'{source}: section {node!r} names no node; valid sections: '
+                              f'{", ".join(NODE_SCHEMAS)}, /** (every node)')
+        valid = NODE_SCHEMAS[name].names
+        where = f'section {node!r}'
+    unknown = sorted(set(flat_names(params)) - valid)
+    if unknown:
+        raise ConfigError(f'{source}: {where}: unknown key(s) {", ".join(unknown)}; valid '
+                          f'keys: {", ".join(sorted(valid))}')
 
 
 def params_for(path: str | Path, node_name: str | None = None) -> dict[str, Any]:

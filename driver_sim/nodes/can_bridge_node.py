@@ -22,6 +22,7 @@ from rclpy.parameter import Parameter
 
 from driver_sim.can.bridge import BridgeParams, CanBridge, PedalSample, WheelSample
 from driver_sim.can.link import BusConfig
+from driver_sim.io.node_schema import RUN_ID
 from driver_sim.nodes import convert
 from driver_sim.nodes.can_common import (
     declare_bus,
@@ -34,6 +35,7 @@ from driver_sim.nodes.can_params import BRIDGE
 from driver_sim.nodes.common import (
     Diagnostics,
     declare_group,
+    declare_param,
     publisher,
     run_node,
     subscription,
@@ -67,6 +69,7 @@ class CanBridgeNode(Node):
                  bus_defaults: Mapping[str, Any] | None = None,
                  parameter_overrides: list[Parameter] | None = None) -> None:
         super().__init__('can_bridge', context=context, parameter_overrides=parameter_overrides)
+        declare_param(self, RUN_ID)      # the run it belongs to (it takes no trial events)
         protocol = declare_protocol(self)
         bus = declare_bus(self, bus_defaults)
         params = declare_bridge(self)

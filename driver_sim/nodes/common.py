@@ -32,8 +32,11 @@ from rclpy.signals import SignalHandlerOptions
 from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.vehicle_model import VehicleParams
 from driver_sim.errors import ConfigError, DriverSimError
+from driver_sim.io.node_schema import CLOCK_MODE, RUN_ID, names_of_any
 from driver_sim.io.param_schema import SPEED_CHOICE, VEHICLE, Param, ParamGroup
+from driver_sim.io.params_file import flat_names, load_params
 from driver_sim.topics import topic
+from driver_sim.trial_info import TrialInfo
 
 __all__ = [
     'ACK_QOS',
@@ -41,6 +44,8 @@ __all__ = [
     'CLOCK_MODES',
     'LATCHED_QOS',
     'Diagnostics',
+    'RunFilter',
+    'check_parameters',
     'declare',
     'declare_clock_mode',
     'declare_group',
@@ -85,8 +90,7 @@ _REALTIME_QOS = QoSProfile(depth=200, reliability=qos_profile_sensor_data.reliab
 
 def declare_clock_mode(node: Node) -> str:
     """Declare and check ``clock_mode`` (realtime | accelerated)."""
-    mode = declare(node, 'clock_mode', 'realtime',
-                   'realtime (a human drives) | accelerated (lock-step, virtual driver)')
+    mode = declare_param(node, CLOCK_MODE)
     if mode not in CLOCK_MODES:
         raise ConfigError(f'parameter clock_mode of node {node.get_name()!r} must be one of '
                           f'{", ".join(CLOCK_MODES)}, got {mode!r}')
@@ -174,15 +178,18 @@ def declare(node: Node, name: str, default: Any, description: str, *,
 
 
 def declare_param(node: Node, param: Param, *, prefix: str = '',
-                  default: Any = None) -> Any:
+                  default: Any = None, read_only: bool = True) -> Any:
     """Declare one schema parameter: its default (or `default`), description, range.
 
     A required parameter is declared unset, so the node fails at start-up without it.
+    Nodes declare every parameter through this (or `declare_group`) from the
+    `driver_sim.io.node_schema` of the node, so a parameter file is checked against what
+    the node really declares.
     """
     value = None if param.required else param.default if default is None else default
     low, high = param.meta.range if param.meta.range is not None else (None, None)
     got = declare(node, prefix + param.name, value, param.description, low=low, high=high,
-                  kind=param.kind)
+                  kind=param.kind, read_only=read_only)
     return [float(v) for v in got] if param.kind is list and got is not None else got
 
 
@@ -246,6 +253,82 @@ class Diagnostics:
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg.status = [status]
         self._pub.publish(msg)
+
+
+class RunFilter:
+    """Take trial events of this node's run only (parameter ``run_id``, issue 10).
+
+    The experiment runner gives every run a unique id, passes it to each node and puts it
+    in every trial event (`TrialInfo.run_id`); a node that shares the domain with another
+    run (or a stray publisher) ignores the events of any other id, with a throttled
+    warning and a count (``foreign_trial_events`` on /diagnostics). An empty ``run_id``
+    (standalone) takes every event.
+    """
+
+    def __init__(self, node: Node) -> None:
+        self.run_id: str = declare_param(node, RUN_ID)
+        self.foreign = 0
+        self._node = node
+
+    def accepts(self, info: TrialInfo) -> bool:
+        """Whether the trial event `info` belongs to this node's run."""
+        if not self.run_id or info.run_id == self.run_id:
+            return True
+        self.foreign += 1
+        self._node.get_logger().warning(
+            f'ignored trial event {info.event!r} of trial {info.trial_index} from run '
+            f'{info.run_id!r}: this node belongs to run {self.run_id!r} '
+            f'({self.foreign} ignored so far)', throttle_duration_sec=5.0)
+        return False
+
+
+def _params_files(args: Sequence[str]) -> list[str]:
+    """The ``--params-file`` paths of a ROS command line (after ``--ros-args``)."""
+    out, ros = [], False
+    it = iter(args)
+    for a in it:
+        if a == '--ros-args':
+            ros = True
+        elif a == '--' and ros:
+            ros = False
+        elif ros and a == '--params-file':
+            out.append(next(it, ''))
+    return [f for f in out if f]
+
+
+def check_parameters(node: Node, args: Sequence[str] | None = None) -> None:
+    """Refuse parameters given to `node` that it does not declare (at start-up).
+
+    rclpy keeps an override for an undeclared name and says nothing (also with
+    ``allow_undeclared_parameters=False``), so the node's defaults would silently drive.
+    Every ``--params-file`` of the command line goes through the one loader
+    (`io.params_file.load_params`: sections that name no node, keys no node of that
+    name declares), the section of this node is held against what it did declare, and
+    any other override (``-p``, ``/**``) must be declared by this or another node.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key(s), the file and the valid names.
+    """
+    name = node.get_name()
+    declared = set(node._parameters)     # noqa: SLF001  (rclpy keeps them here)
+    argv = list(sys.argv if args is None else args)
+    for path in _params_files(argv):
+        for section, params in load_params(path).items():
+            if section.lstrip('/') != name:
+                continue
+            unknown = sorted(set(flat_names(params)) - declared)
+            if unknown:
+                raise ConfigError(f'{path}: section {section!r}: node {name!r} declares no '
+                                  f'parameter {", ".join(unknown)}; valid: '
+                                  f'{", ".join(sorted(declared))}')
+    overrides = set(node._parameter_overrides)     # noqa: SLF001
+    stray = sorted(k for k in overrides - declared if k not in names_of_any())
+    if stray:
+        raise ConfigError(f'parameter(s) {", ".join(stray)} given to node {name!r} are '
+                          f'declared by no node; valid for {name!r}: '
+                          f'{", ".join(sorted(declared))}')
 
 
 def make_executor() -> rclpy.executors.Executor:
@@ -323,6 +406,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
     try:
         for factory in factories:
             nodes.append(factory())
+            check_parameters(nodes[-1], args)    # an unknown key: exit 2 at start-up
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)

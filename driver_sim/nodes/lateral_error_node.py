@@ -12,11 +12,13 @@ from rclpy.node import Node
 
 from driver_sim.core.lateral_error import IntrinsicLateralError
 from driver_sim.core.trial_summary import RunningTrialSummary, counted_samples
+from driver_sim.io.node_schema import LATERAL_ERROR
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
     Diagnostics,
-    declare,
+    RunFilter,
     declare_clock_mode,
+    declare_param,
     publisher,
     run_node,
     subscription,
@@ -32,9 +34,9 @@ class LateralErrorNode(Node):
     def __init__(self) -> None:
         super().__init__('lateral_error_monitor')
         self._mode = declare_clock_mode(self)
-        self._ack_every = declare(self, 'ack_every_ticks', 25,
-                                  'accelerated: acknowledge every N ticks', low=1, high=100000)
-        pct = declare(self, 'percentile', 95.0, 'running percentile of |e|', low=1.0, high=100.0)
+        self._ack_every = declare_param(self, LATERAL_ERROR['ack_every_ticks'])
+        pct = declare_param(self, LATERAL_ERROR['percentile'])
+        self._run = RunFilter(self)
         mode = self._mode
         self._pub = publisher(self, 'lateral_error', mode)
         self._ack = publisher(self, 'step_ack', mode)
@@ -51,9 +53,10 @@ class LateralErrorNode(Node):
         self._stats = RunningTrialSummary(pct)
         self._counts = {'states': 0, 'departures': 0}
         Diagnostics(self, 'lateral_error_monitor', lambda: (
-            0, f'trial {self._road_trial}', {**self._counts,
-                                             'p95_lateral_error_m': self._stats.p_lateral_error_m,
-                                             'buzzer_time_s': self._stats.buzzer_time_s}))
+            0, f'trial {self._road_trial}', {
+                **self._counts, 'foreign_trial_events': self._run.foreign,
+                'p95_lateral_error_m': self._stats.p_lateral_error_m,
+                'buzzer_time_s': self._stats.buzzer_time_s}))
 
     def _on_road(self, msg: Road) -> None:
         self._road, self._road_trial = convert.road_from_msg(msg), msg.trial_index
@@ -65,6 +68,8 @@ class LateralErrorNode(Node):
 
     def _on_trial(self, msg: TrialEvent) -> None:
         info = convert.trial_from_msg(msg)
+        if not self._run.accepts(info):
+            return
         if info.event == 'start' and self._trial.on_start(info):
             self._ready()
 

@@ -26,7 +26,8 @@ from rclpy.clock import Clock as WallClock
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-from driver_sim.nodes.common import declare
+from driver_sim.io.node_schema import LOCKSTEP_GRAPH
+from driver_sim.nodes.common import declare_param
 from driver_sim.sim.trial_readiness import EndpointView, unmatched_streams
 from driver_sim.topics import TOPICS, matched_streams
 
@@ -51,9 +52,7 @@ class StreamMatching:
     """
 
     def __init__(self, node: Node) -> None:
-        graph = declare(node, 'lockstep_graph', '', 'accelerated runs: the nodes of the run, '
-                        'comma-separated; ready waits until every lock-step stream between '
-                        'them is matched (empty: standalone, no wait)')
+        graph = declare_param(node, LOCKSTEP_GRAPH)
         self._node = node
         self._needs = matched_streams(node.get_name(),
                                       [n.strip() for n in str(graph).split(',') if n.strip()])

@@ -6,7 +6,11 @@ table's QoS (latched ones transient local), ``trial``; pub ``step_ack`` (ready w
 open, steps in accelerated mode, closed when a bag is finished), ``/diagnostics``. Messages
 are logged at their header stamp, so an accelerated run with the same seed gives the same
 bag. The bag is flushed every ``flush_period_s`` (wall time): a SIGKILL loses at most that
-much; SIGINT/SIGTERM close it cleanly.
+much; SIGINT/SIGTERM close it cleanly. A bag is written as ``<name>.partial/<name>`` and
+takes its name when its trial ends (standalone: when SIGINT/SIGTERM end the recording); a
+trial that does not end (a crash, a write error, an interrupted run) leaves it there for
+``driver-sim bag salvage``, so the same run again finds the name free. Trial events of
+another run (``run_id``) are ignored and counted (``foreign_trial_events``).
 """
 
 from __future__ import annotations
@@ -19,11 +23,13 @@ from rclpy.serialization import serialize_message
 
 from driver_sim.errors import ConfigError
 from driver_sim.io.bag import STORAGES, TOPIC_TYPES
+from driver_sim.io.node_schema import RECORDER
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
     Diagnostics,
-    declare,
+    RunFilter,
     declare_clock_mode,
+    declare_param,
     publisher,
     run_node,
     subscription,
@@ -39,19 +45,16 @@ class RecorderNode(Node):
 
     def __init__(self) -> None:
         super().__init__('recorder')
-        out_dir = declare(self, 'out_dir', 'bags', 'root directory of the bags')
-        storage = declare(self, 'storage', 'mcap', 'mcap | sqlite3')
+        p = {name: declare_param(self, param) for name, param in RECORDER.items()}
+        out_dir, storage, flush, topics = p['out_dir'], p['storage'], p['flush_period_s'], \
+            p['topics']
         if storage not in STORAGES:
             raise ConfigError(f'storage must be one of {list(STORAGES)}, got {storage!r}')
-        flush = declare(self, 'flush_period_s', 0.5, 'flush (kill safety) period [s]',
-                        low=0.05, high=60.0)
-        topics = declare(self, 'topics', ','.join(TOPIC_TYPES), 'comma-separated topics')
         self._mode = declare_clock_mode(self)
-        self._ack_every = declare(self, 'ack_every_ticks', 25, 'acknowledge every N ticks',
-                                  low=1, high=100000)
-        self._step_s = 1.0 / declare(self, 'rate_hz', 500.0, 'vehicle rate [Hz]',
-                                     low=1.0, high=5000.0)
-        auto = declare(self, 'auto_trial', True, 'open a bag at start (standalone use)')
+        self._run = RunFilter(self)
+        self._ack_every, self._step_s = p['ack_every_ticks'], 1.0 / p['rate_hz']
+        auto = self._auto = p['auto_trial']
+        self._failed = False      # a write failed: the open bag is left as .partial
         names = [t.strip() for t in topics.split(',') if t.strip()]
         unknown = [t for t in names if t not in TOPIC_TYPES]
         if unknown:
@@ -66,8 +69,9 @@ class RecorderNode(Node):
         self._t0_ns, self._acked = 0, -1
         self._counts = {'messages': 0, 'bags': 0, 'flushes': 0}
         self.create_timer(flush, self._flush, clock=WallClock())
-        Diagnostics(self, 'recorder', lambda: (0, str(self._rec.bag.path if self._rec.bag
-                                                       else 'idle'), dict(self._counts)))
+        Diagnostics(self, 'recorder', lambda: (
+            0, str(self._rec.bag.path if self._rec.bag else 'idle'),
+            {**self._counts, 'foreign_trial_events': self._run.foreign}))
         if auto:
             self._open(TrialInfo(session='standalone', trial_index=0,
                                  started_wall=time.strftime('%Y%m%dT%H%M%S')))
@@ -87,6 +91,8 @@ class RecorderNode(Node):
 
     def _on_trial(self, msg: TrialEvent) -> None:
         info = convert.trial_from_msg(msg)
+        if not self._run.accepts(info):
+            return
         if info.event == 'start':
             self._open(info)
             self._rec.write('trial', serialize_message(msg))
@@ -98,7 +104,11 @@ class RecorderNode(Node):
 
     def _writer(self, topic: str):  # noqa: ANN202
         def write(raw: bytes) -> None:
-            self._rec.write(topic, raw)
+            try:
+                self._rec.write(topic, raw)
+            except OSError:     # a full disk: the node fails, its bag stays <name>.partial
+                self._failed = True
+                raise
             self._counts['messages'] += 1
             if self._mode == 'accelerated' and topic in ('vehicle_state', 'lateral_error'):
                 self._maybe_ack()
@@ -121,9 +131,13 @@ class RecorderNode(Node):
 
     def close(self) -> None:
         """SIGINT/SIGTERM: finish the open bag."""
-        path = self._rec.close()
+        # A bag still open is a trial that did not end (the runner ends each one) unless
+        # it is a standalone recording, which SIGINT ends: only that one takes its name.
+        failed = self._failed or (not self._auto and self._rec.bag is not None)
+        path = self._rec.close(failed=failed)
         if path is not None:
-            print(f'[recorder] closed {path}', flush=True)
+            print(f'[recorder] closed {path}' + (' (unfinished: left for salvage)'
+                                                 if failed else ''), flush=True)
 
 
 

@@ -13,12 +13,13 @@ import dataclasses
 
 from rclpy.node import Node
 
+from driver_sim.io.node_schema import ROAD_SERVER
 from driver_sim.io.param_schema import ROAD, VEHICLE
 from driver_sim.io.road_spec import RoadSpec, build_road
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
     Diagnostics,
-    declare,
+    RunFilter,
     declare_group,
     declare_param,
     publisher,
@@ -34,21 +35,24 @@ class RoadServerNode(Node):
     def __init__(self) -> None:
         super().__init__('road_server')
         self._vehicle_width = declare_param(self, VEHICLE['vehicle_width_m'])
-        publish_now = declare(self, 'publish_on_start', True,
-                              'publish the parameters\' road at start (standalone use)')
+        publish_now = declare_param(self, ROAD_SERVER['publish_on_start'])
         self._spec: RoadSpec = declare_group(self, ROAD)
+        self._run = RunFilter(self)
         self._pub = publisher(self, 'road', 'realtime')      # latched: mode-independent
         self._markers = publisher(self, 'road_markers', 'realtime')
         self._path = publisher(self, 'road_path', 'realtime')
         self._published = 0
         self._last = ''
-        Diagnostics(self, 'road_server', lambda: (0, self._last, {'roads': self._published}))
+        Diagnostics(self, 'road_server', lambda: (0, self._last, {
+            'roads': self._published, 'foreign_trial_events': self._run.foreign}))
         subscription(self, 'trial', self._on_trial, 'realtime')
         if publish_now:
             self._publish(self._spec, trial_index=0, t_s=0.0)
 
     def _on_trial(self, msg: TrialEvent) -> None:
         info = convert.trial_from_msg(msg)
+        if not self._run.accepts(info):
+            return
         if info.event != 'start' or info.road is None:
             return
         spec = dataclasses.replace(self._spec, **info.road)

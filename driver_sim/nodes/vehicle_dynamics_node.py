@@ -18,17 +18,15 @@ integration is `sim.vehicle_loop` over the core.
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 from rclpy.clock import Clock as WallClock
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from driver_sim.io.param_schema import DRIVER
+from driver_sim.io.node_schema import VEHICLE_DYNAMICS
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
     Diagnostics,
-    declare,
+    RunFilter,
     declare_clock_mode,
     declare_param,
     declare_vehicle,
@@ -53,44 +51,25 @@ class VehicleDynamicsNode(Node):
     def __init__(self) -> None:
         super().__init__('vehicle_dynamics')
         vehicle = declare_vehicle(self)
-        rate = declare(self, 'rate_hz', 500.0, 'integration rate [Hz]', low=10.0, high=5000.0)
+        own = VEHICLE_DYNAMICS
+        rate = declare_param(self, own['rate_hz'])
         self._mode = declare_clock_mode(self)
+        self._run = RunFilter(self)
         # the driver's T (DriverParams.sample_period_s), under the vehicle's own name
-        period = declare_param(self, replace(DRIVER['sample_period_s'], name='driver_period_s'))
-        names = (declare(self, 'lockstep_ready_nodes', '', 'comma-separated'),
-                 declare(self, 'lockstep_step_nodes', '', 'comma-separated'))
-        base = SchedulerParams()     # its defaults, under the node's parameter names
+        period = declare_param(self, own['driver_period_s'])
+        names = (declare_param(self, own['lockstep_ready_nodes']),
+                 declare_param(self, own['lockstep_step_nodes']))
         params = SchedulerParams(
             lockstep=self._mode == 'accelerated',
-            source=declare(self, 'steer_source', base.source, 'human | virtual',
-                           read_only=False),
-            timeouts_s={'human': declare(self, 'steer_timeout_s', base.timeouts_s['human'],
-                                         'wheel input stale after [s]', low=0.001, high=10.0),
-                        'virtual': declare(self, 'virtual_steer_timeout_s',
-                                           base.timeouts_s['virtual'],
-                                           'virtual driver stale after [s]', low=0.001,
-                                           high=10.0)},
-            state_every=declare(self, 'state_every_ticks', base.state_every,
-                                'publish vehicle_state every N integration steps (1 = every '
-                                'step; driver instants are always published)', low=1,
-                                high=1000),
-            pose_every=max(1, round(rate / declare(self, 'pose_rate_hz', 50.0, 'pose rate [Hz]',
-                                                   low=1.0, high=500.0))),
-            tick_on_input=declare(self, 'tick_on_input', base.tick_on_input,
-                                  'real time, human wheel: run the step a wheel frame falls '
-                                  'in at once instead of at the next timer tick'),
-            await_pedals=declare(self, 'await_pedals', base.await_pedals,
-                                 'accelerated free-speed trials: also wait for the virtual '
-                                 "driver's pedals at each instant"),
-            await_wheel=declare(self, 'await_wheel', base.await_wheel,
-                                'real time, human source: start a trial only once the '
-                                "wheel's steer input is fresh"),
-            auto_start=declare(self, 'auto_start', base.auto_start,
-                               'start when a road arrives (standalone)'),
-            fixed_speed_mps=declare(self, 'fixed_speed_mps', base.fixed_speed_mps,
-                                    'standalone speed [m/s]; 0 = pedals', low=0.0,
-                                    high=100.0))
-        self._torque = declare(self, 'publish_torque', True, 'publish torque_demand')
+            source=declare_param(self, own['steer_source'], read_only=False),
+            timeouts_s={'human': declare_param(self, own['steer_timeout_s']),
+                        'virtual': declare_param(self, own['virtual_steer_timeout_s'])},
+            state_every=declare_param(self, own['state_every_ticks']),
+            pose_every=max(1, round(rate / declare_param(self, own['pose_rate_hz']))),
+            **{k: declare_param(self, own[k]) for k in (
+                'tick_on_input', 'await_pedals', 'await_wheel', 'auto_start',
+                'fixed_speed_mps')})
+        self._torque = declare_param(self, own['publish_torque'])
         gate = LockStepGate(*(tuple(n.strip() for n in s.split(',')) for s in names))
         self._sched = VehicleScheduler(VehicleLoop(vehicle, 1.0 / rate, period), gate, params)
         mode = self._mode
@@ -140,6 +119,8 @@ class VehicleDynamicsNode(Node):
 
     def _on_trial(self, msg: TrialEvent) -> None:
         info = convert.trial_from_msg(msg)
+        if not self._run.accepts(info):
+            return
         setup = TrialSetup(info.trial_index, info.start_time_s, info.speed_mps,
                            info.initial_speed_mps, info.time_limit_s)
         self._publish(self._sched.on_trial(info.event, setup, now_s=self._now()))
@@ -190,7 +171,7 @@ class VehicleDynamicsNode(Node):
         if streams:
             text += f' (unmatched: {"; ".join(streams)})'
         blocked = self._sched.blocked_on()      # a stalled lock-step: who does not answer
-        values: dict[str, object] = dict(stats)
+        values: dict[str, object] = {**stats, 'foreign_trial_events': self._run.foreign}
         if blocked:
             text += ', lock-step waits for ' + ', '.join(f'{what} from {node}'
                                                          for node, what in blocked)

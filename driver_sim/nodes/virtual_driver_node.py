@@ -27,6 +27,7 @@ from driver_sim.io.params_file import driver_mapping
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
     Diagnostics,
+    RunFilter,
     declare_clock_mode,
     declare_group,
     declare_speed_choice,
@@ -59,6 +60,7 @@ class VirtualDriverNode(Node):
         self._vehicle = declare_vehicle(self)
         self._speed_choice = declare_speed_choice(self)
         self._mode = declare_clock_mode(self)
+        self._run = RunFilter(self)
         mode = self._mode
         self._pub = publisher(self, 'steer_cmd', mode)
         self._pub_pedals = publisher(self, 'pedals', mode)
@@ -74,10 +76,13 @@ class VirtualDriverNode(Node):
         self._counts = {'samples': 0, 'saturated': 0}
         Diagnostics(self, 'virtual_driver', lambda: (
             0, f'{self._params.driver.model} at {self._speed:g} m/s',
-            {**self._counts, **self._driver_values}))
+            {**self._counts, 'foreign_trial_events': self._run.foreign,
+             **self._driver_values}))
 
     def _on_trial(self, msg: TrialEvent) -> None:
         info = convert.trial_from_msg(msg)
+        if not self._run.accepts(info):
+            return
         if info.event == 'start' and self._trial.on_start(info):
             self._ready()
 

@@ -21,11 +21,13 @@ from rclpy.parameter import Parameter
 from driver_sim.can.device import DeviceParams, WheelDevice
 from driver_sim.can.emulator import WheelEmulator
 from driver_sim.can.link import BusConfig
+from driver_sim.io.node_schema import RUN_ID
 from driver_sim.nodes.can_common import declare_bus, declare_protocol, event_logger
 from driver_sim.nodes.can_params import DEVICE, EMULATOR
 from driver_sim.nodes.common import (
     Diagnostics,
     declare_group,
+    declare_param,
     run_node,
     subscription,
 )
@@ -65,6 +67,7 @@ class WheelEmulatorNode(Node):
                  parameter_overrides: list[Parameter] | None = None) -> None:
         super().__init__('wheel_emulator', context=context,
                          parameter_overrides=parameter_overrides)
+        declare_param(self, RUN_ID)      # the run it belongs to (it takes no trial events)
         protocol = declare_protocol(self)
         bus = declare_bus(self, bus_defaults)
         emulator = declare_emulator(self)

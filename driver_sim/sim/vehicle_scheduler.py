@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 from driver_sim.core.road import Road
 from driver_sim.errors import ConfigError
+from driver_sim.io.node_schema import VEHICLE_DYNAMICS
 from driver_sim.sim.lockstep import LockStepGate
 from driver_sim.sim.vehicle_loop import Tick, TrialSetup, VehicleLoop
 from driver_sim.topics import TOPICS, topic
@@ -69,6 +70,10 @@ class Output:
     pose: bool
 
 
+#: The vehicle node's parameters (io.node_schema): the defaults below are theirs.
+_NODE = VEHICLE_DYNAMICS
+
+
 @dataclass(frozen=True, slots=True)
 class SchedulerParams:
     """How the vehicle node schedules its steps (its ROS parameters).
@@ -99,16 +104,17 @@ class SchedulerParams:
     """
 
     lockstep: bool = False
-    source: str = 'virtual'
-    timeouts_s: dict[str, float] = field(default_factory=lambda: {'human': 0.02,
-                                                                   'virtual': 0.12})
-    state_every: int = 1
+    source: str = _NODE['steer_source'].default
+    timeouts_s: dict[str, float] = field(default_factory=lambda: {
+        'human': _NODE['steer_timeout_s'].default,
+        'virtual': _NODE['virtual_steer_timeout_s'].default})
+    state_every: int = _NODE['state_every_ticks'].default
     pose_every: int = 10
-    tick_on_input: bool = True
-    await_pedals: bool = False
-    await_wheel: bool = True
-    auto_start: bool = True
-    fixed_speed_mps: float = 20.0
+    tick_on_input: bool = _NODE['tick_on_input'].default
+    await_pedals: bool = _NODE['await_pedals'].default
+    await_wheel: bool = _NODE['await_wheel'].default
+    auto_start: bool = _NODE['auto_start'].default
+    fixed_speed_mps: float = _NODE['fixed_speed_mps'].default
 
     def __post_init__(self) -> None:
         if self.source not in STEER_SOURCES:

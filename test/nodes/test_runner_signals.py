@@ -63,7 +63,8 @@ def _start(tmp: Path) -> tuple[subprocess.Popen[bytes], list[int], Path]:
                                str(session), '--out', str(tmp / 'out'), '--domain-id',
                                str(domain)], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.PIPE)
-    bag_dir = tmp / 'out' / 'long' / 'trial_00_track_01'
+    # an interrupted trial: its bag is closed but kept aside, its name left free
+    bag_dir = tmp / 'out' / 'long' / 'trial_00_track_01.partial' / 'trial_00_track_01'
     probe = Probe(domain)      # driving: /clock 2 s past the trial's start (t0 = 1 s)
     try:
         clock = probe.collect(Clock, '/clock', 10)

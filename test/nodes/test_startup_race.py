@@ -213,5 +213,6 @@ def test_a_stopped_monitor_fails_the_run_within_the_stall_timeout_naming_it(tmp_
     assert runner.processes is not None
     assert all(n.popen.poll() is not None for n in runner.processes.nodes), 'orphans left'
     (bag,) = (tmp_path / 'out' / 'race').glob('trial_00_track_01*')
-    data = load_trial(bag)                     # closed: it reads, with the driven states
+    assert bag.name == 'trial_00_track_01.partial'    # a failed trial: kept aside for salvage
+    data = load_trial(bag / 'trial_00_track_01')   # closed: it reads, with the driven states
     assert data.stream('vehicle_state')['time_s'].size > 100

@@ -1,0 +1,183 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Every node's parameters, by node name: what a parameter file may give each node (R22).
+
+A `NodeSchema` is the list a node declares from (``nodes.common.declare_param`` /
+``declare_group``): the parameter groups of `io.param_schema` (the driver, the vehicle,
+...), the node's own `Param` s defined here once (the recorder's ``out_dir``, the vehicle's
+``await_wheel``, ...), the ones every node of a run declares (``clock_mode``, ``run_id``,
+``lockstep_graph``) and the ones rclpy declares itself (``use_sim_time``). The nodes take
+their own parameters from here, and ``test/nodes/test_node_schema.py`` checks, node by
+node, that what a constructed node declared is exactly its schema.
+
+`io.params_file.load_params` checks every parameter file against `NODE_SCHEMAS`, offline
+and in the graph (the experiment runner, before any node starts; each node, at start-up,
+for the files it is given): a section that names no node, or a key its node does not
+declare, is a ConfigError listing the valid names. The CAN nodes' groups live in
+``nodes.can_params`` (python-can); they are imported only when a file has a CAN section.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from driver_sim.core.param_meta import ParamMeta
+from driver_sim.io.bag import TOPIC_TYPES
+from driver_sim.io.param_schema import DRIVER, ROAD, SPEED_CHOICE, VEHICLE, Param, ParamGroup
+
+__all__ = [
+    'CLOCK_MODE',
+    'LATERAL_ERROR',
+    'LOCKSTEP_GRAPH',
+    'NODE_SCHEMAS',
+    'RECORDER',
+    'ROAD_SERVER',
+    'ROS_BUILTINS',
+    'RUN_ID',
+    'VEHICLE_DYNAMICS',
+    'NodeSchema',
+    'node_schema',
+]
+
+
+def _p(name: str, default: Any, doc: str, *, unit: str = '',
+       range: tuple[float, float] | None = None,    # noqa: A002 (ParamMeta's name)
+       choices: tuple[str, ...] = ()) -> Param:
+    return Param(name, type(default), default, ParamMeta(unit, doc, range, choices))
+
+
+def _table(*params: Param) -> dict[str, Param]:
+    return {p.name: p for p in params}
+
+
+#: realtime (a human drives) | accelerated (lock-step, virtual driver); every graph node.
+CLOCK_MODE = _p('clock_mode', 'realtime', 'realtime (a human drives) | accelerated '
+                '(lock-step, virtual driver)', choices=('realtime', 'accelerated'))
+#: The run a node belongs to (experiment runner; '' standalone: any trial event is taken).
+RUN_ID = _p('run_id', '', "the experiment run this node belongs to: trial events of "
+            "another run are ignored (empty: standalone, take every run's)")
+#: The run's node names (accelerated): ready waits for the lock-step streams to match.
+LOCKSTEP_GRAPH = _p('lockstep_graph', '', 'accelerated runs: the nodes of the run, '
+                    'comma-separated; ready waits until every lock-step stream between '
+                    'them is matched (empty: standalone, no wait)')
+#: What rclpy declares on every node (Jazzy): accepted in every section.
+ROS_BUILTINS = ('use_sim_time', 'start_type_description_service')
+
+#: The recorder's own parameters.
+RECORDER = _table(
+    _p('out_dir', 'bags', 'root directory of the bags'),
+    _p('storage', 'mcap', 'bag storage', choices=('mcap', 'sqlite3')),
+    _p('flush_period_s', 0.5, 'flush (kill safety) period, wall time', unit='s',
+       range=(0.05, 60.0)),
+    _p('topics', ','.join(TOPIC_TYPES), 'comma-separated topics to record'),
+    _p('ack_every_ticks', 25, 'acknowledge every N ticks', unit='-', range=(1, 100000)),
+    _p('rate_hz', 500.0, 'vehicle rate', unit='Hz', range=(1.0, 5000.0)),
+    _p('auto_trial', True, 'open a bag at start (standalone use)'))
+
+#: The lateral-error monitor's own parameters.
+LATERAL_ERROR = _table(
+    _p('ack_every_ticks', 25, 'accelerated: acknowledge every N ticks', unit='-',
+       range=(1, 100000)),
+    _p('percentile', 95.0, 'running percentile of |e|', unit='%', range=(1.0, 100.0)))
+
+#: The road server's own parameters (its road: ``ROAD``; the vehicle's width).
+ROAD_SERVER = _table(
+    _p('publish_on_start', True, "publish the parameters' road at start (standalone use)"))
+
+#: The vehicle node's own parameters (the scheduler's: `sim.vehicle_scheduler` takes its
+#: defaults from here).
+VEHICLE_DYNAMICS = _table(
+    _p('rate_hz', 500.0, 'integration rate', unit='Hz', range=(10.0, 5000.0)),
+    Param('driver_period_s', float, DRIVER['sample_period_s'].default,
+          DRIVER['sample_period_s'].meta),
+    _p('lockstep_ready_nodes', '', 'nodes whose ready a trial waits for, comma-separated'),
+    _p('lockstep_step_nodes', '', 'nodes whose step acks each lock-step waits for, '
+       'comma-separated'),
+    _p('steer_source', 'virtual', 'initially active steering source',
+       choices=('human', 'virtual')),
+    _p('steer_timeout_s', 0.02, 'wheel input stale after', unit='s', range=(0.001, 10.0)),
+    _p('virtual_steer_timeout_s', 0.12, 'virtual driver stale after', unit='s',
+       range=(0.001, 10.0)),
+    _p('state_every_ticks', 1, 'publish vehicle_state every N integration steps (1 = every '
+       'step; driver instants are always published)', unit='-', range=(1, 1000)),
+    _p('pose_rate_hz', 50.0, 'pose rate', unit='Hz', range=(1.0, 500.0)),
+    _p('tick_on_input', True, 'real time, human wheel: run the step a wheel frame falls in '
+       'at once instead of at the next timer tick'),
+    _p('await_pedals', False, "accelerated free-speed trials: also wait for the virtual "
+       "driver's pedals at each instant"),
+    _p('await_wheel', True, "real time, human source: start a trial only once the wheel's "
+       'steer input is fresh'),
+    _p('auto_start', True, 'start when a road arrives (standalone)'),
+    _p('fixed_speed_mps', 20.0, 'standalone speed; 0 = pedals', unit='m/s',
+       range=(0.0, 100.0)),
+    _p('publish_torque', True, 'publish torque_demand'))
+
+@dataclass(frozen=True)
+class NodeSchema:
+    """What one node declares.
+
+    Attributes
+    ----------
+    name : str
+        The node name (the section of a parameter file).
+    groups : tuple of ParamGroup
+        Its parameter groups (keys ``prefix + name``).
+    params : tuple of Param
+        Its single parameters (own and common ones).
+    lazy_groups : tuple of str
+        Names of groups in ``driver_sim.nodes.can_params`` (imported when needed).
+    """
+
+    name: str
+    groups: tuple[ParamGroup, ...] = ()
+    params: tuple[Param, ...] = ()
+    lazy_groups: tuple[str, ...] = ()
+
+    @property
+    def names(self) -> frozenset[str]:
+        """Every parameter name the node declares, rclpy's own included."""
+        groups = list(self.groups)
+        if self.lazy_groups:
+            can = importlib.import_module('driver_sim.nodes.can_params')
+            groups += [getattr(can, g) for g in self.lazy_groups]
+        return frozenset({*(g.prefix + p.name for g in groups for p in g.params),
+                          *(p.name for p in self.params), *ROS_BUILTINS})
+
+
+def _graph(*extra: Param, lockstep: bool = True) -> tuple[Param, ...]:
+    common = (CLOCK_MODE, RUN_ID, *((LOCKSTEP_GRAPH,) if lockstep else ()))
+    return (*extra, *common)
+
+
+_WIDTH = VEHICLE['vehicle_width_m']
+
+#: Node name -> what it declares; the sections a parameter file may have (and ``/**``).
+NODE_SCHEMAS: dict[str, NodeSchema] = {s.name: s for s in (
+    NodeSchema('virtual_driver', (DRIVER, VEHICLE, SPEED_CHOICE), _graph()),
+    NodeSchema('vehicle_dynamics', (VEHICLE,), _graph(*VEHICLE_DYNAMICS.values())),
+    NodeSchema('lateral_error_monitor', (), _graph(*LATERAL_ERROR.values())),
+    NodeSchema('recorder', (), _graph(*RECORDER.values())),
+    NodeSchema('road_server', (ROAD,), (_WIDTH, *ROAD_SERVER.values(), RUN_ID)),
+    NodeSchema('can_bridge', (), (RUN_ID,), ('PROTOCOL', 'BUS', 'BRIDGE')),
+    NodeSchema('wheel_emulator', (), (RUN_ID,), ('PROTOCOL', 'BUS', 'EMULATOR', 'DEVICE')),
+)}
+
+
+def node_schema(name: str) -> NodeSchema:
+    """The schema of node `name`; ConfigError naming the valid nodes if there is none."""
+    from driver_sim.errors import ConfigError
+
+    if name not in NODE_SCHEMAS:
+        raise ConfigError(f'no node is called {name!r}; valid nodes: '
+                          f'{", ".join(NODE_SCHEMAS)}, or /** for every node')
+    return NODE_SCHEMAS[name]
+
+
+def names_of_any(nodes: Iterable[str] | None = None) -> frozenset[str]:
+    """The parameter names some node (of `nodes`, default all) declares: a ``/**`` key."""
+    out: set[str] = set()
+    for n in (NODE_SCHEMAS if nodes is None else nodes):
+        out |= NODE_SCHEMAS[n].names
+    return frozenset(out)
