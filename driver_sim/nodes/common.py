@@ -323,8 +323,9 @@ def check_parameters(node: Node, args: Sequence[str] | None = None) -> None:
                 raise ConfigError(f'{path}: section {section!r}: node {name!r} declares no '
                                   f'parameter {", ".join(unknown)}; valid: '
                                   f'{", ".join(sorted(declared))}')
-    overrides = set(node._parameter_overrides)     # noqa: SLF001
-    stray = sorted(k for k in overrides - declared if k not in names_of_any())
+    undeclared = set(node._parameter_overrides) - declared     # noqa: SLF001
+    # (names_of_any imports the CAN groups: only when there is something to look up)
+    stray = sorted(k for k in undeclared if k not in names_of_any()) if undeclared else []
     if stray:
         raise ConfigError(f'parameter(s) {", ".join(stray)} given to node {name!r} are '
                           f'declared by no node; valid for {name!r}: '

@@ -26,7 +26,7 @@ from rosgraph_msgs.msg import Clock
 from driver_sim.errors import ExperimentError
 from driver_sim.experiment.runner import ExperimentRunner
 from driver_sim.experiment.session import load_session
-from driver_sim.io.bag import typestore
+from driver_sim.io.bag import read_bag_metadata, typestore
 from driver_sim.io.bag_paths import find_bags
 from driver_sim.io.trial_data import load_trial
 from driver_sim.nodes import convert
@@ -138,7 +138,8 @@ def test_a_foreign_trial_event_during_a_run_is_ignored_and_the_bag_is_clean(tmp_
     events = _trial_events(outcome.bag_path)
     assert [e.event for e in events] == ['start', 'end']
     assert {e.run_id for e in events} == {runner.run_id}
-    assert data.trial is not None and data.trial.run_id == runner.run_id
+    meta = read_bag_metadata(outcome.bag_path).trial
+    assert meta is not None and meta.run_id == runner.run_id      # recorded in the bag
     logs = runner.run_dir / 'logs'
     for node in ('recorder', 'vehicle_dynamics', 'virtual_driver', 'road_server'):
         assert f"from run '{foreign.run_id}'" in (logs / f'{node}.log').read_text(), node
