@@ -6,7 +6,7 @@ A `NodeSchema` is the list a node declares from (``nodes.common.declare_param`` 
 ...), the node's own `Param` s defined here once (the recorder's ``out_dir``, the vehicle's
 ``await_wheel``, ...), the ones every node of a run declares (``clock_mode``, ``run_id``,
 ``lockstep_graph``) and the ones rclpy declares itself (``use_sim_time``). The nodes take
-their own parameters from here, and ``test/nodes/test_node_schema.py`` checks, node by
+their own parameters from here, and ``test/nodes/test_node_declarations.py`` checks, node by
 node, that what a constructed node declared is exactly its schema.
 
 `io.params_file.load_params` checks every parameter file against `NODE_SCHEMAS`, offline
@@ -39,6 +39,7 @@ __all__ = [
     'VEHICLE_DYNAMICS',
     'NodeSchema',
     'node_schema',
+    'undeclared_anywhere',
 ]
 
 
@@ -175,9 +176,16 @@ def node_schema(name: str) -> NodeSchema:
     return NODE_SCHEMAS[name]
 
 
-def names_of_any(nodes: Iterable[str] | None = None) -> frozenset[str]:
-    """The parameter names some node (of `nodes`, default all) declares: a ``/**`` key."""
-    out: set[str] = set()
-    for n in (NODE_SCHEMAS if nodes is None else nodes):
-        out |= NODE_SCHEMAS[n].names
-    return frozenset(out)
+def undeclared_anywhere(keys: Iterable[str]) -> list[str]:
+    """Those of `keys` that no node declares (a ``/**`` key must be some node's), sorted.
+
+    The CAN nodes' names are looked up only for keys no other node declares: importing
+    their groups (python-can, cantools) takes seconds on a loaded machine, and every
+    node checks the vehicle file's ``/**`` keys at start-up.
+    """
+    left = set(keys)
+    for lazy in (False, True):
+        for s in NODE_SCHEMAS.values():
+            if left and bool(s.lazy_groups) == lazy:
+                left -= s.names
+    return sorted(left)

@@ -28,7 +28,7 @@ from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.vehicle_model import VehicleParams
 from driver_sim.errors import ConfigError
-from driver_sim.io.node_schema import NODE_SCHEMAS, names_of_any
+from driver_sim.io.node_schema import NODE_SCHEMAS, undeclared_anywhere
 from driver_sim.io.param_schema import DRIVER, SPEED_CHOICE, VEHICLE, DriverSetup
 
 __all__ = [
@@ -105,6 +105,10 @@ def flat_names(params: Mapping[str, Any], prefix: str = '') -> list[str]:
     return names
 
 
+def _eager_names() -> set[str]:
+    return {n for s in NODE_SCHEMAS.values() if not s.lazy_groups for n in s.names}
+
+
 def check_section(node: str, params: Mapping[str, Any], *, source: str) -> None:
     """Refuse a section that names no node, or a key its node does not declare.
 
@@ -128,18 +132,20 @@ def check_section(node: str, params: Mapping[str, Any], *, source: str) -> None:
     """
     name = node.lstrip('/')
     if '*' in node:
-        valid = names_of_any()
-        where = f'section {node!r} (every node)'
-    else:
-        if name not in NODE_SCHEMAS:
-            raise ConfigError(f'{source}: section {node!r} names no node; valid sections: '
-                              f'{", ".join(NODE_SCHEMAS)}, /** (every node)')
-        valid = NODE_SCHEMAS[name].names
-        where = f'section {node!r}'
+        unknown = undeclared_anywhere(flat_names(params))
+        if unknown:
+            raise ConfigError(f'{source}: section {node!r} (every node): key(s) '
+                              f'{", ".join(unknown)} no node declares; valid keys: '
+                              f'{", ".join(sorted(_eager_names()))} (and the CAN nodes\')')
+        return
+    if name not in NODE_SCHEMAS:
+        raise ConfigError(f'{source}: section {node!r} names no node; valid sections: '
+                          f'{", ".join(NODE_SCHEMAS)}, /** (every node)')
+    valid = NODE_SCHEMAS[name].names
     unknown = sorted(set(flat_names(params)) - valid)
     if unknown:
-        raise ConfigError(f'{source}: {where}: unknown key(s) {", ".join(unknown)}; valid '
-                          f'keys: {", ".join(sorted(valid))}')
+        raise ConfigError(f'{source}: section {node!r}: unknown key(s) {", ".join(unknown)}; '
+                          f'valid keys: {", ".join(sorted(valid))}')
 
 
 def params_for(path: str | Path, node_name: str | None = None) -> dict[str, Any]:

@@ -32,7 +32,7 @@ from rclpy.signals import SignalHandlerOptions
 from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.vehicle_model import VehicleParams
 from driver_sim.errors import ConfigError, DriverSimError
-from driver_sim.io.node_schema import CLOCK_MODE, RUN_ID, names_of_any
+from driver_sim.io.node_schema import CLOCK_MODE, RUN_ID, undeclared_anywhere
 from driver_sim.io.param_schema import SPEED_CHOICE, VEHICLE, Param, ParamGroup
 from driver_sim.io.params_file import flat_names, load_params
 from driver_sim.topics import topic
@@ -324,8 +324,7 @@ def check_parameters(node: Node, args: Sequence[str] | None = None) -> None:
                                   f'parameter {", ".join(unknown)}; valid: '
                                   f'{", ".join(sorted(declared))}')
     undeclared = set(node._parameter_overrides) - declared     # noqa: SLF001
-    # (names_of_any imports the CAN groups: only when there is something to look up)
-    stray = sorted(k for k in undeclared if k not in names_of_any()) if undeclared else []
+    stray = undeclared_anywhere(undeclared)
     if stray:
         raise ConfigError(f'parameter(s) {", ".join(stray)} given to node {name!r} are '
                           f'declared by no node; valid for {name!r}: '

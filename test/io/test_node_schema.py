@@ -53,7 +53,8 @@ def test_a_nested_unknown_speed_choice_key_is_refused(tmp_path):
 def test_a_wildcard_key_must_be_some_nodes_parameter(tmp_path):
     text = (PARAMS / 'vehicle.yaml').read_text()
     bad = _file(tmp_path, text.replace('mass_kg:', 'mass_kgg:'), 'vehicle.yaml')
-    with pytest.raises(ConfigError, match="section '/\\*\\*' .*mass_kgg"):
+    every = r"section '/\*\*' \(every node\): key\(s\) mass_kgg"
+    with pytest.raises(ConfigError, match=every):
         load_params(bad)
 
 
