@@ -17,6 +17,7 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -33,6 +34,13 @@ from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.vehicle_model import VehicleParams
 from driver_sim.errors import ConfigError, DriverSimError
 from driver_sim.io.param_schema import SPEED_CHOICE, VEHICLE, Param, ParamGroup
+from driver_sim.sim.realtime import (
+    OFF,
+    REALTIME,
+    GcPacer,
+    RealtimeParams,
+    apply_realtime,
+)
 from driver_sim.topics import topic
 
 __all__ = [
@@ -45,6 +53,7 @@ __all__ = [
     'declare_clock_mode',
     'declare_group',
     'declare_param',
+    'declare_realtime',
     'declare_speed_choice',
     'declare_vehicle',
     'make_executor',
@@ -228,7 +237,13 @@ def declare_speed_choice(node: Node) -> SpeedChoiceParams | None:
 
 
 class Diagnostics:
-    """Publishes one DiagnosticStatus for a node on /diagnostics at 1 Hz (wall time)."""
+    """Publishes one DiagnosticStatus for a node on /diagnostics at 1 Hz (wall time).
+
+    `process_values`, when a process sets it (`run_nodes`: its real-time measures and GC
+    timings), adds the same key-values to every status of the process.
+    """
+
+    process_values: Callable[[], dict[str, Any]] | None = None
 
     def __init__(self, node: Node, name: str,
                  values: Callable[[], tuple[int, str, dict[str, Any]]]) -> None:
@@ -239,6 +254,8 @@ class Diagnostics:
     def publish(self) -> None:
         """Publish now (also called on demand, e.g. on a fault)."""
         level, message, values = self._values()
+        if Diagnostics.process_values is not None:
+            values = {**values, **Diagnostics.process_values()}
         msg = DiagnosticArray()
         msg.header.stamp = self._node.get_clock().now().to_msg()
         status = DiagnosticStatus(level=bytes([level]), name=self._name, message=message,
@@ -248,13 +265,49 @@ class Diagnostics:
         self._pub.publish(msg)
 
 
-def make_executor() -> rclpy.executors.Executor:
-    """The events executor (2-3x less CPU at 500 Hz, notes section 5), else single-threaded."""
-    try:
-        from rclpy.experimental import EventsExecutor
-    except ImportError:   # older rclpy
-        return rclpy.executors.SingleThreadedExecutor()
-    return EventsExecutor()
+def make_executor(kind: str = 'events', *,
+                  context: Context | None = None) -> rclpy.executors.Executor:
+    """The events executor (2-3x less CPU at 500 Hz, notes section 5), else single-threaded.
+
+    `kind` is ``events`` or ``single_threaded`` (`RealtimeParams.executor`); an rclpy
+    without the events executor gives the single-threaded one. `context`: rclpy's default.
+    """
+    if kind == 'events':
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:   # older rclpy
+            return rclpy.executors.SingleThreadedExecutor(context=context)
+        return EventsExecutor(context=context)
+    return rclpy.executors.SingleThreadedExecutor(context=context)
+
+
+def declare_realtime(nodes: Sequence[Node]) -> RealtimeParams:
+    """Declare ``realtime.*`` on each node of a hot-path process; they must agree.
+
+    The measures are the process's (one scheduling, one GC), so the nodes sharing it (the
+    co-located bridge and emulator) must ask for the same; a ``/**:`` section gives them
+    all the same values.
+
+    Raises
+    ------
+    ConfigError
+        If two nodes of the process were given different values.
+    """
+    got = [(n.get_name(), declare_group(n, REALTIME)) for n in nodes]
+    first_name, first = got[0]
+    for name, params in got[1:]:
+        if params != first:
+            raise ConfigError(f'the realtime.* parameters of nodes {first_name!r} and {name!r} '
+                              f'differ ({first} vs {params}); they share one process: give '
+                              'them the same, e.g. in a /**: section')
+    params: RealtimeParams = first
+    return params
+
+
+def _in_real_time(nodes: Sequence[Node]) -> bool:
+    """No node of the process runs lock-step (``clock_mode: accelerated``)."""
+    return all(not n.has_parameter('clock_mode')
+               or n.get_parameter('clock_mode').value == 'realtime' for n in nodes)
 
 
 class _OrphanWatch:
@@ -277,7 +330,8 @@ class _OrphanWatch:
         return os.getppid() != self.parent
 
 
-def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> None:
+def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None, *,
+             realtime: bool = False) -> None:
     """``main`` of every node (Jazzy form): build, spin, shut down; exit 2 on bad config.
 
     Parameters
@@ -288,17 +342,26 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
         Node name for messages when the node cannot even be built.
     args : list of str, optional
         Command line (``--ros-args ...``).
+    realtime : bool, optional
+        A node of the 500 Hz path (see `run_nodes`).
     """
-    run_nodes([factory], name, args)
+    run_nodes([factory], name, args, realtime=realtime)
 
 
 def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
-              args: list[str] | None = None) -> None:
+              args: list[str] | None = None, *, realtime: bool = False) -> None:
     """``main`` of a process with one or more nodes on one executor (STYLE R15).
 
     Builds the nodes in order, spins them until SIGINT/SIGTERM, and on the way out calls
     each node's ``close()`` (if any) before destroying it, in reverse order. Exits with 2
     on a DriverSimError (bad configuration), 1 on any other exception.
+
+    A process of the 500 Hz path (`realtime`: vehicle_dynamics, can_bridge, wheel_emulator)
+    declares the ``realtime.*`` parameters (`driver_sim.sim.realtime.RealtimeParams`) and,
+    unless one of its nodes runs lock-step, applies them once built (real-time scheduling,
+    locked memory, the GIL's switch interval, the GC frozen and collected between
+    callbacks), logging one line per measure (what the OS refused, and what to do) and
+    reporting them on /diagnostics. Other processes keep Python's and the OS's defaults.
 
     Parameters
     ----------
@@ -323,14 +386,23 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
     try:
         for factory in factories:
             nodes.append(factory())
-        executor = make_executor()
+        rt = declare_realtime(nodes) if realtime else OFF
+        executor = make_executor(rt.executor)
         for node in nodes:
             executor.add_node(node)
+        pacer = GcPacer(0.0)
+        if realtime and _in_real_time(nodes):
+            report = apply_realtime(rt)          # every thread exists now
+            for note in report.notes:
+                nodes[0].get_logger().info(f'realtime: {note}')
+            pacer = GcPacer(rt.gc_period_s)
+            Diagnostics.process_values = lambda: {**report.values(), **pacer.values()}
         if profiler is not None:
             profiler.enable()
         orphan = _OrphanWatch()
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+            pacer.safe_point()                   # between callbacks: the GC's safe point
             if orphan.check():
                 print(f'[{name}] the experiment runner (pid {orphan.parent}) is gone; '
                       'shutting down', file=sys.stderr, flush=True)

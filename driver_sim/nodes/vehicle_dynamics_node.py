@@ -200,4 +200,4 @@ class VehicleDynamicsNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run driver_sim vehicle_dynamics``."""
-    run_node(VehicleDynamicsNode, 'vehicle_dynamics', args)
+    run_node(VehicleDynamicsNode, 'vehicle_dynamics', args, realtime=True)
