@@ -140,9 +140,21 @@ class Decoded:
 
 @dataclass(frozen=True, slots=True)
 class _Group:
+    """A frame group; what the 500 Hz encode and decode need is worked out once, here."""
+
     name: str
     message: Any                 # cantools Message
     roles: dict[str, RoleMap]
+    ranges: dict[str, tuple[float, float]] = field(default_factory=dict)  # signal -> DBC
+    initial: dict[str, float] = field(default_factory=dict)   # unmapped signals' values
+
+
+def _group(name: str, message: Any, roles: dict[str, RoleMap]) -> _Group:
+    """A _Group with its signal ranges and clamped initial values precomputed."""
+    ranges = {sig.name: _range(sig) for sig in message.signals}
+    initial = {sig.name: min(max(float(sig.initial or 0.0), ranges[sig.name][0]),
+                             ranges[sig.name][1]) for sig in message.signals}
+    return _Group(name, message, roles, ranges, initial)
 
 
 def _range(sig: Any) -> tuple[float, float]:
@@ -248,7 +260,7 @@ class CanProtocol:
         required = _REQUIRED_ROLES.get(name)
         if required and required not in roles:
             raise ConfigError(f'{where}: frames.{name} needs the {required!r} role')
-        return _Group(name, msg, roles)
+        return _group(name, msg, roles)
 
     # -- what the mapping holds ---------------------------------------------------
     @property
@@ -332,7 +344,7 @@ class CanProtocol:
         counter = None
         for role, rm in g.roles.items():
             v = float(phys[rm.signal])
-            lo, hi = _range(g.message.get_signal_by_name(rm.signal))
+            lo, hi = g.ranges[rm.signal]
             if not (lo <= v <= hi):   # also refuses NaN
                 return Decoded(g.name, error='out_of_range',
                                detail=f'{g.message.name}.{rm.signal} = {v:g}, DBC range '
@@ -366,10 +378,7 @@ class CanProtocol:
             Ready to send.
         """
         g = self._group_of(group)
-        out: dict[str, float] = {}
-        for sig in g.message.signals:
-            lo, hi = _range(sig)
-            out[sig.name] = min(max(float(sig.initial or 0.0), lo), hi)
+        out = dict(g.initial)
         for role, rm in g.roles.items():
             if role == 'counter':
                 mod = self.counter_modulo(group) or 1
@@ -377,7 +386,7 @@ class CanProtocol:
                 continue
             v = float(values.get(role, 0.0))
             phys = v if role in _INTEGER_ROLES else rm.from_si(v)
-            lo, hi = _range(g.message.get_signal_by_name(rm.signal))
+            lo, hi = g.ranges[rm.signal]
             out[rm.signal] = min(max(phys, lo), hi) if math.isfinite(phys) else 0.0
         data = g.message.encode(out, strict=False)
         return can.Message(arbitration_id=g.message.frame_id, data=data,
