@@ -65,7 +65,13 @@ class BridgeParams:
     limits : TorqueLimits
         Magnitude and slew limits of the torque sent.
     torque_timeout_s : float
-        No demand for this long -> zero torque [s].
+        No demand for this long -> zero torque [s]. 50 ms: 25 missed periods at 500 Hz, so
+        a late demand (the vehicle's host stalled: up to ~30 ms measured with real-time
+        scheduling on a shared 2-core machine whose kernel does not preempt, issue 10) does
+        not cut the motor, and no longer than the column loop's own stability margin
+        lambda_col / K_col = 50 ms, beyond which a demand is of no use. A dead link trips
+        after 50 ms, plus one torque period if this bridge's own thread was stalled at that
+        moment (`Watchdog.check`). 20 ms (10 periods) cut the motor 8 times in 10 minutes.
     wheel_timeout_s : float
         No wheel / pedal frame for this long -> stale [s].
     heartbeat_timeout_s : float
@@ -88,8 +94,9 @@ class BridgeParams:
     torque_rate_hz: float = param(500.0, unit='Hz', doc='torque frame rate',
                                   range=(1.0, 10000.0))
     limits: TorqueLimits = field(default_factory=TorqueLimits)
-    torque_timeout_s: float = param(0.02, unit='s', doc='no torque_demand for this long: '
-                                    'zero torque', range=(0.001, 10.0))
+    torque_timeout_s: float = param(0.05, unit='s', doc='no torque_demand for this long: '
+                                    'zero torque (50 ms: 25 periods at 500 Hz)',
+                                    range=(0.001, 10.0))
     wheel_timeout_s: float = param(0.02, unit='s', doc='no wheel/pedal frame for this long: '
                                    'stale', range=(0.001, 10.0))
     heartbeat_timeout_s: float = param(0.5, unit='s', doc='no heartbeat for this long: '
@@ -204,11 +211,12 @@ class CanBridge:
         groups = [g for g in DEVICE_GROUPS if protocol.has(g)]
         timeouts = {'wheel': params.wheel_timeout_s, 'pedals': params.wheel_timeout_s,
                     'status': params.heartbeat_timeout_s}
-        self._watch = {g: Watchdog(timeouts[g]) for g in groups}
+        period = 1.0 / params.torque_rate_hz       # the torque thread checks them all
+        self._watch = {g: Watchdog(timeouts[g], check_period_s=period) for g in groups}
         self._counters = {g: RollingCounter(m) for g in groups
                           if (m := protocol.counter_modulo(g))}
         self._rates = {g: RateMeter() for g in (*groups, 'torque')}
-        self._demand = Watchdog(params.torque_timeout_s)
+        self._demand = Watchdog(params.torque_timeout_s, check_period_s=period)
         self._demand_nm = 0.0
         self._limiter = TorqueLimiter(params.limits)
         self._guard = ColumnGuard(params.guard_energy_j, params.limits.max_torque_nm)
@@ -331,7 +339,7 @@ class CanBridge:
             dt = 0.0 if self._last_tick is None else now - self._last_tick
             self._last_tick = now
             was_active = not self._demand.is_expired
-            if self._demand.expired(now):
+            if self._demand.check(now):
                 torque, enable = self._limiter.release(), 0.0
                 if was_active:
                     self._say('no torque demand: motor torque set to zero')
@@ -347,7 +355,7 @@ class CanBridge:
             for group, due in self._stale_due.items():
                 watch = self._watch[group]
                 fresh = not watch.is_expired
-                if not watch.expired(now):
+                if not watch.check(now):
                     continue
                 if fresh:
                     self._say(f'no {group} frames for {watch.timeout_s * 1e3:g} ms: stale')
@@ -385,12 +393,15 @@ class CanBridge:
             for g, meter in self._rates.items():
                 values[f'{g}_hz'] = round(meter.rate_hz(now), 1)
                 values[f'{g}_frames'] = meter.count
-            stale = {g: w.expired(now) for g, w in self._watch.items()}
+            # the torque thread's verdicts: a diagnostics call must not trip a watchdog
+            # in the grace the thread gives frames after a stall of its own
+            stale = {g: w.is_expired for g, w in self._watch.items()}
             for g, w in self._watch.items():
                 values[f'{g}_timeouts'] = w.timeouts
                 values[f'{g}_stale'] = stale[g]
             values.update(torque_timeouts=self._demand.timeouts,
-                          torque_demand_active=not self._demand.expired(now),
+                          torque_demand_active=not self._demand.is_expired,
+                          late_torque_ticks=self._demand.late_checks,
                           torque_sent_nm=round(self._limiter.output_nm, 4),
                           torque_saturated=self._limiter.saturated,
                           torque_slewed=self._limiter.slewed,

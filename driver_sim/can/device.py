@@ -45,7 +45,10 @@ class DeviceParams:
     rate_hz : float
         Frame and integration rate [Hz] (500, section 2.1.2).
     torque_timeout_s : float
-        Motor off after this long without a torque frame [s].
+        Motor off after this long without a torque frame [s]: 50 ms, 25 periods at
+        500 Hz, as the bridge's demand watchdog (`BridgeParams.torque_timeout_s`), so a
+        host's late frame does not cut the motor and a dead host does after 50 ms (plus
+        one period if the device's own loop was stalled then, `Watchdog.check`).
     heartbeat_period_s : float
         Status frame period [s]; 0 takes the DBC's cycle time (100 ms if none).
     throttle_ratio, brake_ratio : float
@@ -53,8 +56,8 @@ class DeviceParams:
     """
 
     rate_hz: float = param(500.0, unit='Hz', doc='frame rate', range=(1.0, 10000.0))
-    torque_timeout_s: float = param(0.02, unit='s', doc='motor off without torque frames for',
-                                    range=(0.001, 10.0))
+    torque_timeout_s: float = param(0.05, unit='s', doc='motor off without torque frames for '
+                                    '(50 ms: 25 periods at 500 Hz)', range=(0.001, 10.0))
     heartbeat_period_s: float = param(0.0, unit='s', doc='status frame period; 0: the DBC '
                                       'cycle time', range=(0.0, 60.0))
     throttle_ratio: float = param(0.0, unit='-', doc='throttle sent (0-1)', range=(0.0, 1.0))
@@ -104,7 +107,7 @@ class WheelDevice:
         beat = ((params.heartbeat_period_s or protocol.cycle_time_s('status'))
                 if protocol.has('status') else None)
         self._beat_every = max(1, round((beat or 0.1) / self._period))
-        self._watchdog = Watchdog(params.torque_timeout_s)
+        self._watchdog = Watchdog(params.torque_timeout_s, check_period_s=self._period)
         mod = protocol.counter_modulo('torque')
         self._rx_counter = RollingCounter(mod) if mod else None
         self._tx_counters = dict.fromkeys(DEVICE_GROUPS, 0)
@@ -187,7 +190,7 @@ class WheelDevice:
             dt = self._period if self._last_tick is None else min(now - self._last_tick,
                                                                   10.0 * self._period)
             self._last_tick = now
-            if self._watchdog.expired(now):
+            if self._watchdog.check(now):
                 if self._rx_counter is not None:
                     self._rx_counter.resync()
                 self._applied = 0.0
@@ -241,6 +244,7 @@ class WheelDevice:
         with self._lock:
             out: dict[str, Any] = dict(self.counts)
             out['torque_timeouts'] = self._watchdog.timeouts
+            out['late_ticks'] = self._watchdog.late_checks
             out['rx_torque_hz'] = round(self._rx_rate.rate_hz(now), 1)
             out['tx_frames_hz'] = round(self._tx_rate.rate_hz(now), 1)
         out.update(self.link.counts)

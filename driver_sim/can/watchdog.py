@@ -18,10 +18,24 @@ __all__ = ['CounterCheck', 'RateMeter', 'RollingCounter', 'Watchdog']
 class Watchdog:
     """Expires when nothing was fed for longer than `timeout_s`; recovers on the next feed.
 
+    Two ways to ask: `expired` judges at the time given; `check`, the call of the loop that
+    acts on the verdict (a torque thread, a device period), also knows when that loop was
+    itself late. A check that comes more than two `check_period_s` after the previous one
+    finds the checker stalled (its thread starved, its process descheduled, a long GIL
+    hold), not necessarily the link: frames sent meanwhile may still wait in a receive
+    queue of the same process. That check, and those within one `check_period_s` after it
+    (a periodic loop's catch-up calls), keep the previous verdict, so the frames get one
+    period to be delivered. A single late frame therefore never trips it (the timeout is
+    many periods), a stall of the checker does not either, and a dead link trips at
+    ``timeout_s`` after its last frame, one check period later if the checker was stalled
+    at that moment: bounded by ``timeout_s + stall + check_period_s``.
+
     Parameters
     ----------
     timeout_s : float
         > 0 [s].
+    check_period_s : float, optional
+        Period of the loop calling `check` [s]; None: `check` is `expired`.
 
     Attributes
     ----------
@@ -29,20 +43,28 @@ class Watchdog:
         How many times it expired (fresh -> expired transitions).
     recoveries : int
         How many times a feed ended an expiry.
+    late_checks : int
+        Checks that found the checker stalled (held the verdict).
     """
 
-    def __init__(self, timeout_s: float) -> None:
+    def __init__(self, timeout_s: float, *, check_period_s: float | None = None) -> None:
         if not (math.isfinite(timeout_s) and timeout_s > 0.0):
             raise ConfigError(f'watchdog timeout_s must be > 0, got {timeout_s!r}')
+        if check_period_s is not None and not check_period_s > 0.0:
+            raise ConfigError(f'watchdog check_period_s must be > 0, got {check_period_s!r}')
         self.timeout_s = float(timeout_s)
+        self.check_period_s = check_period_s
         self._last: float | None = None
         self._expired = True          # nothing seen yet counts as expired, not as a timeout
+        self._last_check: float | None = None
+        self._hold_until = -math.inf
         self.timeouts = 0
         self.recoveries = 0
+        self.late_checks = 0
 
     @property
     def is_expired(self) -> bool:
-        """The state as of the last `feed` or `expired` call (no clock read)."""
+        """The state as of the last `feed`, `expired` or `check` call (no clock read)."""
         return self._expired
 
     @property
@@ -65,6 +87,19 @@ class Watchdog:
             self._expired = True
             self.timeouts += 1
         return self._expired
+
+    def check(self, now_s: float) -> bool:
+        """`expired`, as the loop acting on it asks: a stalled checker holds the verdict."""
+        period = self.check_period_s
+        if period is None:
+            return self.expired(now_s)
+        last, self._last_check = self._last_check, now_s
+        if last is not None and now_s - last > 2.0 * period:
+            self.late_checks += 1
+            self._hold_until = now_s + period
+        if now_s < self._hold_until:
+            return self._expired
+        return self.expired(now_s)
 
     def age_s(self, now_s: float) -> float:
         """Time since the last feed [s]; inf if never fed."""

@@ -112,7 +112,9 @@ def test_wheel_and_pedal_frames_come_out_as_si_samples(h):
     for i in range(10):
         h.send('wheel', {'angle': 0.01 * i, 'rate': 0.5, 'motor_torque': -0.2}, counter=i)
         h.send('pedals', {'throttle': 0.25, 'brake': 0.0}, counter=i)
-    wait_until(lambda: len(h.wheel) >= 10 and len(h.pedals) >= 10, what='samples')
+    # fresh ones: the bridge publishes stale samples every 20 ms until the first frame
+    wait_until(lambda: sum(not w.stale for w in h.wheel) >= 10
+               and sum(not p.stale for p in h.pedals) >= 10, what='samples')
     fresh = [w for w in h.wheel if not w.stale]
     assert [round(w.angle_rad, 4) for w in fresh[-10:]] == [0.01 * i for i in range(10)]
     assert fresh[-1].rate_radps == pytest.approx(0.5, abs=1e-3)
@@ -120,28 +122,58 @@ def test_wheel_and_pedal_frames_come_out_as_si_samples(h):
     assert [p for p in h.pedals if not p.stale][-1].throttle_ratio == pytest.approx(0.25)
 
 
+#: The demand watchdog's default: 50 ms, 25 torque periods at 500 Hz.
+TIMEOUT_S = BridgeParams().torque_timeout_s
+N_HELD = round(TIMEOUT_S / 0.002)
+
+
 def test_each_torque_period_sends_the_demand_once_with_the_next_counter(hc):
     hc.bridge.set_torque_demand(0.3)                 # at t = 0, once
     frames = [hc.tick(0.001 + 0.002 * k) for k in range(300)]
     # the first period ramps from zero (no time yet for the slew limit), then the demand,
-    # held until the 20 ms watchdog: zero with enable clear from 21 ms on
+    # held until the 50 ms watchdog: zero with enable clear from 51 ms on
+    assert N_HELD == 25
     assert [f['torque'] for f in frames[:10]] == pytest.approx([0.0] + [0.3] * 9, abs=1e-3)
-    assert [f['enable'] for f in frames] == [1.0] * 10 + [0.0] * 290
-    assert [f['torque'] for f in frames[10:]] == [0.0] * 290
+    assert [f['enable'] for f in frames] == [1.0] * N_HELD + [0.0] * (300 - N_HELD)
+    assert [f['torque'] for f in frames[N_HELD:]] == [0.0] * (300 - N_HELD)
     assert set(np.diff([f['counter'] for f in frames]) % 256) == {1}
 
 
-def test_no_torque_demand_for_20_ms_sends_zero_and_it_recovers(hc):
+def test_no_torque_demand_for_the_timeout_sends_zero_and_it_recovers(hc):
     hc.bridge.set_torque_demand(2.0)                 # at t = 0
-    held = [hc.tick(0.001 + 0.002 * k) for k in range(10)]          # up to 19 ms
+    held = [hc.tick(0.001 + 0.002 * k) for k in range(N_HELD)]      # up to 49 ms
     assert all(f['enable'] == 1.0 for f in held) and all(f['torque'] > 0.0 for f in held[1:])
-    cut = hc.tick(0.0201)
+    cut = hc.tick(TIMEOUT_S + 0.0001)
     assert (cut['torque'], cut['enable']) == (0.0, 0.0)
     assert hc.bridge.diagnostics()[2]['torque_timeouts'] == 1
     hc.clock.now_s += 0.001
     hc.bridge.set_torque_demand(2.0)
-    back = hc.tick(0.0231)
+    back = hc.tick(TIMEOUT_S + 0.0031)
     assert back['enable'] == 1.0 and 0.0 < back['torque'] <= 300.0 * 0.003 + 1e-3  # slewed
+
+
+def test_a_late_demand_behind_a_stall_of_the_torque_thread_does_not_cut_the_motor(hc):
+    """The bridge's own thread stalled 100 ms (starved, its process descheduled) while the
+    demands waited in its receive queue: waking, it gives them one period before judging."""
+    hc.bridge.set_torque_demand(1.0)                 # at t = 0
+    assert hc.tick(0.001)['enable'] == 1.0
+    woke = hc.tick(0.101)                            # 100 ms late: the checker, not the link
+    catch_up = hc.tick(0.1012)                       # a periodic loop's catch-up call
+    assert woke['enable'] == catch_up['enable'] == 1.0
+    hc.clock.now_s = 100.0 + 0.1015
+    hc.bridge.set_torque_demand(1.0)                 # the queued demand is delivered
+    assert hc.tick(0.103)['enable'] == 1.0 and hc.tick(0.105)['enable'] == 1.0
+    v = hc.bridge.diagnostics()[2]
+    assert v['torque_timeouts'] == 0 and v['late_torque_ticks'] == 1
+
+
+def test_a_dead_link_still_trips_one_period_after_the_stalled_thread_resumes(hc):
+    hc.bridge.set_torque_demand(1.0)                 # at t = 0, and never again
+    assert hc.tick(0.001)['enable'] == 1.0
+    assert hc.tick(0.101)['enable'] == 1.0           # stalled: the verdict is held ...
+    cut = hc.tick(0.103)                             # ... for one period only
+    assert (cut['torque'], cut['enable']) == (0.0, 0.0)
+    assert hc.bridge.diagnostics()[2]['torque_timeouts'] == 1
 
 
 def test_torque_is_limited_and_slewed(proto):
@@ -218,7 +250,9 @@ def test_column_guard_cuts_a_force_feedback_that_pumps_energy_in(hc):
     hc.bridge.set_torque_demand(1.0)
     assert hc.tick(0.502)['enable'] == 0.0
     assert hc.bridge.diagnostics()[2]['guard_cut']
-    assert hc.tick(1.6)['enable'] == 0.0             # no demand for guard_rearm_s: re-armed
+    for k in range(1, 549):                          # the thread on time, no demand ...
+        hc.tick(0.502 + 0.002 * k)
+    assert hc.tick(1.6)['enable'] == 0.0             # ... for guard_rearm_s: re-armed
     hc.bridge.set_torque_demand(1.0)                 # the next trial's demand
     again = hc.tick(1.602)
     assert again['enable'] == 1.0 and again['torque'] > 0.0

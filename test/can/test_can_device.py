@@ -139,9 +139,9 @@ def test_torque_frames_turn_the_hands_off_column_as_t_over_j(host):
 def test_motor_lets_go_without_torque_frames_or_with_enable_clear(host):
     host.run(50, 0.05)                                # the last frame at 98 ms
     host.t_s += 0.001                                 # then periods at 103, 105, ... ms
-    host.run(20)                                      # silent host: 20 ms watchdog
+    host.run(40)                                      # silent host: 50 ms watchdog
     tr = host.device.trace()
-    assert tr['motor_torque_nm'][50:].tolist() == [0.05] * 8 + [0.0] * 12   # off at 119 ms
+    assert tr['motor_torque_nm'][50:].tolist() == [0.05] * 23 + [0.0] * 17  # off at 149 ms
     assert host.device.stats()['torque_timeouts'] == 1
     host.run(50, 0.05, enable=0.0)
     assert host.device.trace()['motor_torque_nm'][-50:].tolist() == [0.0] * 50

@@ -23,6 +23,26 @@ def test_watchdog_expires_once_and_recovers_by_itself():
     assert math.isinf(Watchdog(1.0).age_s(0.0))
 
 
+def test_a_stalled_checker_gives_the_frames_one_period_but_a_dead_link_still_trips():
+    w = Watchdog(0.05, check_period_s=0.002)
+    w.feed(0.0)
+    assert not w.check(0.002) and not w.check(0.004)
+    # the checker itself was stalled 100 ms: that check and its catch-up calls hold ...
+    assert not w.check(0.104) and not w.check(0.1041) and w.late_checks == 1
+    assert w.timeouts == 0
+    w.feed(0.105)                                   # ... the queued frame comes in
+    assert not w.check(0.106)
+    # a dead link: the first on-time check a period after the stall trips
+    assert not w.check(0.3)
+    assert w.check(0.302) and w.timeouts == 1
+    # on time, it trips at the timeout: 25 missed periods at 500 Hz
+    v = Watchdog(0.05, check_period_s=0.002)
+    v.feed(0.0)
+    checks = [v.check(0.002 * k) for k in range(1, 27)]
+    assert checks == [False] * 25 + [True]
+    assert Watchdog(0.05).check(1.0)                 # without a period: as expired()
+
+
 def test_watchdog_needs_a_positive_timeout():
     with pytest.raises(ConfigError, match='timeout_s must be > 0'):
         Watchdog(0.0)
