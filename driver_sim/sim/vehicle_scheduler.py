@@ -7,8 +7,10 @@ vehicle_dynamics feeds every input and clock event to a `VehicleScheduler` and p
 * **which steering source** is accepted (one at a time; others are refused and counted);
 * **real time** (a human drives; the vehicle never waits): the steps due by the wall clock
   are run at each timer callback, catching up after a hiccup (an overrun); with
-  ``tick_on_input`` a human's wheel frame runs the step it falls in at once and, while
-  frames flow, the timer keeps one step behind; inputs older than their timeout are stale;
+  ``tick_on_input`` the human's wheel frames clock the loop (each fresh frame runs one step
+  at once, at most two steps ahead of the wall clock) and, while frames flow, the timer
+  keeps one step behind as the fallback for late frames; inputs older than their timeout
+  are stale;
   with ``await_wheel`` a human-steered trial starts only once the wheel's input is fresh,
   so no trial begins on a wheel whose nodes are still starting (or dead);
 * **lock-step** (accelerated): at each driver instant the vehicle waits for the inputs of
@@ -37,6 +39,11 @@ STEER_SOURCES = ('human', 'virtual')
 
 #: At most this many steps per real-time callback (a long stall is not replayed at once).
 _MAX_CATCH_UP = 50
+#: ``tick_on_input``: a wheel frame may step the vehicle up to this many step boundaries
+#: past the wall clock (the step it falls in and the next), so a frame that shares a step
+#: with the previous one (the wheel's and the vehicle's 500 Hz drift in phase; jitter)
+#: still gets a step of its own, and a burst of queued frames cannot run ahead.
+_FRAME_LEAD = 2
 
 
 @dataclass(frozen=True, slots=True)
@@ -346,10 +353,14 @@ class VehicleScheduler:
     def _catch_up(self, now_s: float, *, early: bool) -> list[Output]:
         """Integrate the steps due by `now_s` (`early`: also the one `now_s` falls in).
 
-        With ``tick_on_input`` the human's wheel frames drive the steps: each frame runs the
-        step it falls in at once, so its angle reaches the published state without waiting
-        up to one step for the timer, and while frames flow the timer keeps one step behind
-        so as not to take their steps. When the frames stop, the timer keeps real time.
+        With ``tick_on_input`` the human's wheel frames clock the loop: each fresh frame runs
+        one step at once (and the steps the wall clock says are due before it), so its
+        angle reaches the published state without waiting up to one step for the timer; a
+        frame that falls in a step an earlier frame already took runs the next one, up to
+        `_FRAME_LEAD` boundaries past the wall clock (the states are stamped on the step
+        grid, at most 2 steps ahead). While frames flow the timer keeps one step behind
+        them, so it never takes their steps; when they stop (none for 2 steps) it is the
+        fallback and keeps real time.
         """
         trial = self.loop.trial
         if trial is None or not self.loop.running:
@@ -358,8 +369,9 @@ class VehicleScheduler:
         flowing = (self.params.tick_on_input and self.source == 'human'
                    and self._last_input_s is not None
                    and now_s - self._last_input_s < 2.0 * self.loop.step_s)
-        if early:
-            target = math.floor(n) + 1
+        if early:       # one step per fresh frame, at least to the step it falls in
+            target = min(max(self.loop.tick_index + 1, math.floor(n) + 1),
+                         math.floor(n) + _FRAME_LEAD)
         else:
             target = math.floor(n) - 1 if flowing else int(n + 0.5)
         due = target - self.loop.tick_index

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from driver_sim.core.road_generators import straight_road
@@ -91,6 +93,42 @@ def test_a_human_wheel_frame_runs_its_step_at_once():
     assert [o.tick.tick for o in out] == [1] and out[0].tick.steer_rad == 0.3
     # while frames flow the timer stays one step behind them
     assert s.on_timer(100.0 + 1.5 * H) == []
+
+
+def test_every_wheel_frame_gets_a_step_of_its_own_whatever_its_phase():
+    """The wheel's 500 Hz clocks the loop: frames jittering across a step boundary (the
+    two clocks drift in phase) each run one step with their angle at once, so no frame is
+    superseded by the next before a state carried it; the timer takes none of their steps
+    and the vehicle never runs more than two steps ahead of the wall clock."""
+    s = _scheduler(lockstep=False, source='human')
+    _start(s)
+    s.on_steer('human', 0.0, 0.0, stamp_s=0.0, stale=False, now_s=100.0 - 0.5 * H)
+    (first,) = s.on_timer(100.0)
+    jitter = [0.03, -0.02, 0.01, -0.03, 0.02, -0.01] * 5
+    for k, j in enumerate(jitter, start=1):          # frame k near the end of step k
+        now = 100.0 + (k - 0.02 + j) * H
+        out = s.on_steer('human', 0.01 * k, 0.0, stamp_s=0.0, stale=False, now_s=now)
+        assert out, f'frame {k} ran no step'
+        assert out[-1].tick.steer_rad == pytest.approx(0.01 * k)
+        assert out[-1].tick.t_s - now <= 2.0 * H
+        assert s.on_timer(now + 0.5 * H) == []       # the frames own the steps
+    assert 1 <= s.loop.tick_index - math.floor((now - 100.0) / H) <= 2   # with the wall
+
+
+def test_a_burst_of_queued_frames_does_not_run_the_vehicle_ahead_and_the_timer_falls_back():
+    s = _scheduler(lockstep=False, source='human')
+    _start(s)
+    s.on_steer('human', 0.0, 0.0, stamp_s=0.0, stale=False, now_s=100.0 - 0.5 * H)
+    s.on_timer(100.0)
+    now = 100.0 + 10.3 * H                           # 10 frames arrive at once, late
+    steps = [len(s.on_steer('human', 0.01 * k, 0.0, stamp_s=0.0, stale=False, now_s=now))
+             for k in range(10)]
+    assert steps[0] == 11 and steps[1] == 1 and sum(steps[2:]) == 0   # up to tick 12
+    assert s.loop.tick_index == 12 and s.loop.steer_rad == pytest.approx(0.09)   # held
+    # the frames stop: after two steps without one the timer keeps real time
+    assert s.on_timer(now + 1.5 * H) == []           # still at most 2 steps ahead
+    out = s.on_timer(100.0 + 14.4 * H)
+    assert [o.tick.tick for o in out] == [13, 14]
 
 
 def test_a_human_steered_real_time_trial_waits_for_a_live_wheel():
