@@ -19,9 +19,18 @@ Measured:
 - frames sent / received / lost (rolling counters) both ways, their rates, torque watchdog
   expiries, vehicle stale ticks.
 
-Targets (reported, not asserted): frame -> vehicle state p99 < 2 ms; 0 lost frames.
-Default run 10 minutes: ``python bench/can_latency.py [--duration-s 600]`` from the
-repository root after ``pip install .`` (the vehicle runs the installed copy).
+Targets (reported, not asserted): frame -> vehicle state p99 < 2 ms; 0 lost frames; 0
+torque-watchdog cuts. Default run 10 minutes: ``python bench/can_latency.py [--duration-s
+600]`` from the repository root after ``pip install .`` (the vehicle runs the installed
+copy).
+
+Real-time measures (`driver_sim.sim.realtime.RealtimeParams`): both processes of the path
+apply the same, the vehicle as its node does (``realtime.*`` parameters) and this process,
+which hosts the bridge, likewise once built; each field is a flag (``--sched-priority 0``
+for normal scheduling, ``--gc-period-s 0`` for automatic GC, ``--executor
+single_threaded``, ...) to measure one measure against another. The JSON line carries the
+machine's load (``os.getloadavg()`` at the start and at the end, the CPU count) and what
+each process got (its scheduling, the OS's refusals, its longest GC pause).
 """
 
 from __future__ import annotations
@@ -62,7 +71,13 @@ from driver_sim.experiment.processes import (  # noqa: E402
 )
 from driver_sim.nodes import convert  # noqa: E402
 from driver_sim.nodes.can_bridge_node import CanBridgeNode  # noqa: E402
-from driver_sim.nodes.common import LATCHED_QOS  # noqa: E402
+from driver_sim.nodes.common import LATCHED_QOS, make_executor  # noqa: E402
+from driver_sim.sim.realtime import (  # noqa: E402
+    REALTIME,
+    GcPacer,
+    RealtimeParams,
+    apply_realtime,
+)
 from driver_sim_msgs.msg import Road, SteerCommand, VehicleState  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -181,24 +196,30 @@ def _stats(ms: list[float]) -> dict[str, float]:
             'mean': round(float(a.mean()), 3)}
 
 
-def _spin(node: Node, context: Context, stop: threading.Event) -> rclpy.executors.Executor:
-    """The node's own executor (events executor, as run_node uses) on its own thread."""
-    try:
-        from rclpy.experimental import EventsExecutor
-        executor: rclpy.executors.Executor = EventsExecutor(context=context)
-    except ImportError:
-        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+def _spin(node: Node, context: Context, stop: threading.Event, kind: str,
+          pacer: GcPacer | None = None) -> rclpy.executors.Executor:
+    """The node's own executor (`kind`, as run_node makes it) on its own thread."""
+    executor = make_executor(kind, context=context)
     executor.add_node(node)
 
     def loop() -> None:
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.05)
+            if pacer is not None:
+                pacer.safe_point()
     threading.Thread(target=loop, daemon=True).start()
     return executor
 
 
-def run(duration_s: float, warmup_s: float, domain_id: int) -> dict[str, object]:
+def _ros_value(value: object) -> str:
+    return str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(
+        value, str) else str(value)
+
+
+def run(duration_s: float, warmup_s: float, domain_id: int,
+        rt: RealtimeParams) -> dict[str, object]:
     """Run the benchmark; returns the JSON-able result."""
+    load_start = os.getloadavg()
     tmp = Path(tempfile.mkdtemp(prefix='can_latency_'))
     os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',   # this process too
                       ROS_LOG_DIR=str(tmp / 'ros_log'))
@@ -208,7 +229,10 @@ def run(duration_s: float, warmup_s: float, domain_id: int) -> dict[str, object]
     vehicle = subprocess.Popen(
         [executable('vehicle_dynamics'), '--ros-args', '--params-file',
          str(REPO / 'params' / 'vehicle.yaml'), '-p', 'steer_source:=human',
-         '-p', 'fixed_speed_mps:=20.0'], env=env, stdout=log, stderr=subprocess.STDOUT,
+         '-p', 'fixed_speed_mps:=20.0',
+         *(a for p in REALTIME.params for a in (
+             '-p', f'{REALTIME.prefix}{p.name}:={_ros_value(getattr(rt, p.name))}'))],
+        env=env, stdout=log, stderr=subprocess.STDOUT,
         start_new_session=True)
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
@@ -218,9 +242,12 @@ def run(duration_s: float, warmup_s: float, domain_id: int) -> dict[str, object]
         Parameter('interface', value='virtual'), Parameter('channel', value=CHANNEL)])
     probe = Probe(context, device)
     stop = threading.Event()
-    executors = [_spin(node, context, stop) for node in (bridge, probe)]
+    pacer = GcPacer(rt.gc_period_s)
+    executors = [_spin(bridge, context, stop, rt.executor, pacer),
+                 _spin(probe, context, stop, rt.executor)]
     try:
         device.start()
+        report = apply_realtime(rt)          # as run_nodes does, once every thread exists
         probe.road.publish(convert.road_msg(straight_road(100000.0, 3.5), trial_index=0,
                                             vehicle_width_m=2.0, t_s=0.0))
         end = time.monotonic() + 60.0
@@ -259,13 +286,19 @@ def run(duration_s: float, warmup_s: float, domain_id: int) -> dict[str, object]
     def delta(key: str) -> int:
         return int(b1[key]) - int(b0[key])
 
+    load_end = os.getloadavg()
     wheel_sent = d1[0] - d0[0]
     torque_sent = delta('torque_frames')
     bridge_ms, vehicle_ms = _stats(probe.bridge_ms), _stats(probe.vehicle_ms)
     return {
         'benchmark': 'can_latency', 'duration_s': round(wall, 1), 'interface': 'virtual',
         'python': platform.python_version(), 'cpus': os.cpu_count(),
-        'load_avg_1min': round(os.getloadavg()[0], 2),
+        'load_avg_1_5_15_start': [round(v, 2) for v in load_start],
+        'load_avg_1_5_15_end': [round(v, 2) for v in load_end],
+        'realtime': {p.name: getattr(rt, p.name) for p in REALTIME.params},
+        'bench_process': {**report.values(), **pacer.values()},
+        'vehicle_process': {k: v for k, v in probe.vehicle_diag.items()
+                            if k.startswith(('realtime_', 'gc_'))},
         'frame_to_steer_cmd_ms': bridge_ms, 'frame_to_vehicle_state_ms': vehicle_ms,
         'vehicle_tick_due_to_probe_ms': _stats(probe.hop_ms),
         'target_p99_ms': 2.0,
@@ -278,6 +311,7 @@ def run(duration_s: float, warmup_s: float, domain_id: int) -> dict[str, object]
         'torque_frames_lost': d1[2] - d0[2], 'torque_rate_hz': round(torque_sent / wall, 2),
         'send_failures': delta('send_failures'), 'bus_errors': delta('bus_errors'),
         'torque_watchdog_timeouts': delta('torque_timeouts'),
+        'late_torque_ticks': delta('late_torque_ticks'),
         'wheel_timeouts': delta('wheel_timeouts'),
         'steer_cmd_received': probe.steer_rx,
         'vehicle_stale_states': probe.stale_states,
@@ -292,9 +326,14 @@ def main() -> int:
                    help='measured run length [s] (default %(default)s: 10 minutes)')
     p.add_argument('--warmup-s', type=float, default=2.0, help='discarded start [s]')
     p.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID (random)')
+    kinds = {bool: lambda v: v.lower() in ('1', 'true', 'yes', 'on')}
+    for q in REALTIME.params:      # one flag per real-time measure, its default the field's
+        p.add_argument(f'--{q.name.replace("_", "-")}', type=kinds.get(q.kind, q.kind),
+                       default=q.default, help=f'{q.description} (default %(default)s)')
     args = p.parse_args()
     domain = args.domain_id if args.domain_id is not None else pick_domain_id()
-    print(json.dumps(run(args.duration_s, args.warmup_s, domain)), flush=True)
+    rt = RealtimeParams(**{q.name: getattr(args, q.name) for q in REALTIME.params})
+    print(json.dumps(run(args.duration_s, args.warmup_s, domain, rt)), flush=True)
     return 0
 
 
