@@ -47,9 +47,13 @@ LAMBDA_COL = DEFAULT_VEHICLE.column_damping_nms_per_rad
 
 
 def _vehicle(nodes, source: str = 'human', *ros_args: str, await_wheel: bool = True):
+    # normal scheduling, as the bridge and the emulator in this (unprivileged) test process:
+    # a SCHED_FIFO vehicle starved them beside a CPU hog (130 of 1500 states reached the
+    # probe, 3-7 torque-watchdog cuts). The real-time figures are bench/can_latency.py's.
     return nodes.start('vehicle_dynamics', '--params-file', str(PARAMS / 'vehicle.yaml'),
                        '-p', f'steer_source:={source}', '-p', 'fixed_speed_mps:=20.0',
-                       '-p', f'await_wheel:={str(await_wheel).lower()}', *ros_args)
+                       '-p', f'await_wheel:={str(await_wheel).lower()}',
+                       '-p', 'realtime.sched_priority:=0', *ros_args)
 
 
 def _running_vehicle(nodes, probe, source: str = 'human', *ros_args: str,
