@@ -28,7 +28,8 @@ Real-time measures (`driver_sim.sim.realtime.RealtimeParams`): both processes of
 apply the same, the vehicle as its node does (``realtime.*`` parameters) and this process,
 which hosts the bridge, likewise once built; each field is a flag (``--sched-priority 0``
 for normal scheduling, ``--gc-period-s 0`` for automatic GC, ``--executor
-single_threaded``, ...) to measure one measure against another. The JSON line carries the
+single_threaded``, ...) to measure one measure against another; ``--sched-priority``
+defaults to 10 here (the nodes' default is 0). The JSON line carries the
 machine's load (``os.getloadavg()`` at the start and at the end, the CPU count) and what
 each process got (its scheduling, the OS's refusals, its longest GC pause).
 """
@@ -327,9 +328,13 @@ def main() -> int:
     p.add_argument('--warmup-s', type=float, default=2.0, help='discarded start [s]')
     p.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID (random)')
     kinds = {bool: lambda v: v.lower() in ('1', 'true', 'yes', 'on')}
-    for q in REALTIME.params:      # one flag per real-time measure, its default the field's
+    # one flag per real-time measure, its default the field's, but real-time scheduling on
+    # (the path alone on the machine: no recorder to starve)
+    defaults = {'sched_priority': 10}
+    for q in REALTIME.params:
         p.add_argument(f'--{q.name.replace("_", "-")}', type=kinds.get(q.kind, q.kind),
-                       default=q.default, help=f'{q.description} (default %(default)s)')
+                       default=defaults.get(q.name, q.default),
+                       help=f'{q.description} (default %(default)s)')
     args = p.parse_args()
     domain = args.domain_id if args.domain_id is not None else pick_domain_id()
     rt = RealtimeParams(**{q.name: getattr(args, q.name) for q in REALTIME.params})

@@ -57,7 +57,11 @@ class RealtimeParams:
     Attributes
     ----------
     sched_priority : int
-        SCHED_FIFO priority of every thread, 1-99; 0 keeps normal scheduling.
+        SCHED_FIFO priority of every thread, 1-99; 0 keeps normal scheduling, the default:
+        on a machine whose cores the rest of the graph shares (the recorder, the monitor,
+        the driver), FIFO hot-path processes starve them (the demo hardware-path session
+        on 2 busy cores recorded 779 of 7500 vehicle states). Set it (10) on a rig where
+        they have cores of their own; bench/can_latency.py measures with 10.
     cpu_affinity : str
         Comma-separated CPU numbers the threads run on (``'1'``, ``'0,1'``); empty: all.
     lock_memory : bool
@@ -73,8 +77,9 @@ class RealtimeParams:
         rclpy executor, one of `EXECUTORS` (the events executor: less CPU per callback).
     """
 
-    sched_priority: int = param(10, unit='-', doc='SCHED_FIFO priority of every thread '
-                                '(1-99); 0: normal scheduling', range=(0, 99))
+    sched_priority: int = param(0, unit='-', doc='SCHED_FIFO priority of every thread '
+                                '(1-99, e.g. 10 on a rig); 0: normal scheduling',
+                                range=(0, 99))
     cpu_affinity: str = param('', unit='', doc='CPUs the threads run on, comma-separated '
                               '(e.g. 1); empty: all')
     lock_memory: bool = param(True, unit='', doc='mlockall current and future memory')

@@ -80,7 +80,8 @@ def test_every_thread_gets_fifo_and_the_affinity_and_memory_is_locked(restore_in
 
 def test_a_refused_measure_says_so_in_one_line_and_the_process_runs_on(restore_interpreter):
     fake = FakeSystem(refuse=('fifo', 'mlock'))
-    report = apply_realtime(RealtimeParams(gc_freeze=False, gc_period_s=0.5), system=fake)
+    report = apply_realtime(RealtimeParams(sched_priority=10, gc_freeze=False,
+                                           gc_period_s=0.5), system=fake)
     assert report.scheduling == 'normal'
     fifo, mlock = report.notes[0], report.notes[1]
     assert fifo.startswith('SCHED_FIFO 10 refused (Operation not permitted): normal '
@@ -128,7 +129,8 @@ def test_bad_values_are_refused_with_what_to_write():
 def test_the_parameters_are_the_dataclass_fields_under_realtime():
     assert REALTIME.prefix == 'realtime.'
     assert REALTIME.names == tuple(f for f in RealtimeParams.__dataclass_fields__)
-    assert REALTIME.load({'sched_priority': 0}, source='test') == RealtimeParams(
-        sched_priority=0)
+    assert REALTIME.load({'sched_priority': 10}, source='test') == RealtimeParams(
+        sched_priority=10)
+    assert RealtimeParams().sched_priority == 0      # opt-in: see its docstring
     with pytest.raises(ConfigError, match='unknown key'):
         REALTIME.load({'sched_prio': 0}, source='test')
