@@ -59,9 +59,10 @@ class RealtimeParams:
     sched_priority : int
         SCHED_FIFO priority of every thread, 1-99; 0 keeps normal scheduling, the default:
         on a machine whose cores the rest of the graph shares (the recorder, the monitor,
-        the driver), FIFO hot-path processes starve them (the demo hardware-path session
-        on 2 busy cores recorded 779 of 7500 vehicle states). Set it (10) on a rig where
-        they have cores of their own; bench/can_latency.py measures with 10.
+        the driver), FIFO hot-path processes run before them and can starve them (a FIFO
+        vehicle beside a CPU hog let 130 of 1500 states reach a normal-priority probe,
+        against 380 without). Set it (10) on a rig where they have cores of their own;
+        bench/can_latency.py measures with 10.
     cpu_affinity : str
         Comma-separated CPU numbers the threads run on (``'1'``, ``'0,1'``); empty: all.
     lock_memory : bool
