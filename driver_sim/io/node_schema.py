@@ -129,12 +129,16 @@ class NodeSchema:
         Its single parameters (own and common ones).
     lazy_groups : tuple of str
         Names of groups in ``driver_sim.nodes.can_params`` (imported when needed).
+    hot_path : bool
+        A node of the 500 Hz path: it also declares ``realtime.*``
+        (`driver_sim.sim.realtime.REALTIME`, imported when needed: sim is above io).
     """
 
     name: str
     groups: tuple[ParamGroup, ...] = ()
     params: tuple[Param, ...] = ()
     lazy_groups: tuple[str, ...] = ()
+    hot_path: bool = False
 
     @property
     def names(self) -> frozenset[str]:
@@ -143,6 +147,8 @@ class NodeSchema:
         if self.lazy_groups:
             can = importlib.import_module('driver_sim.nodes.can_params')
             groups += [getattr(can, g) for g in self.lazy_groups]
+        if self.hot_path:
+            groups.append(importlib.import_module('driver_sim.sim.realtime').REALTIME)
         return frozenset({*(g.prefix + p.name for g in groups for p in g.params),
                           *(p.name for p in self.params), *ROS_BUILTINS})
 
@@ -157,12 +163,14 @@ _WIDTH = VEHICLE['vehicle_width_m']
 #: Node name -> what it declares; the sections a parameter file may have (and ``/**``).
 NODE_SCHEMAS: dict[str, NodeSchema] = {s.name: s for s in (
     NodeSchema('virtual_driver', (DRIVER, VEHICLE, SPEED_CHOICE), _graph()),
-    NodeSchema('vehicle_dynamics', (VEHICLE,), _graph(*VEHICLE_DYNAMICS.values())),
+    NodeSchema('vehicle_dynamics', (VEHICLE,), _graph(*VEHICLE_DYNAMICS.values()),
+               hot_path=True),
     NodeSchema('lateral_error_monitor', (), _graph(*LATERAL_ERROR.values())),
     NodeSchema('recorder', (), _graph(*RECORDER.values())),
     NodeSchema('road_server', (ROAD,), (_WIDTH, *ROAD_SERVER.values(), RUN_ID)),
-    NodeSchema('can_bridge', (), (RUN_ID,), ('PROTOCOL', 'BUS', 'BRIDGE')),
-    NodeSchema('wheel_emulator', (), (RUN_ID,), ('PROTOCOL', 'BUS', 'EMULATOR', 'DEVICE')),
+    NodeSchema('can_bridge', (), (RUN_ID,), ('PROTOCOL', 'BUS', 'BRIDGE'), hot_path=True),
+    NodeSchema('wheel_emulator', (), (RUN_ID,), ('PROTOCOL', 'BUS', 'EMULATOR', 'DEVICE'),
+               hot_path=True),
 )}
 
 
