@@ -126,7 +126,11 @@ class RecorderNode(Node):
             self._send('step', self._rec.trial.trial_index, self._acked)
 
     def _flush(self) -> None:
-        self._rec.flush()
+        try:
+            self._rec.flush()
+        except OSError:     # a full disk: as a failed write
+            self._failed = True
+            raise
         self._counts['flushes'] += 1
 
     def close(self) -> None:

@@ -125,3 +125,37 @@ def test_sigkilled_accelerated_recorder_loses_at_most_one_second_of_simulated_ti
     assert ticks.tolist() == list(range(ticks.size))          # nothing missing before
     assert ticks[-1] >= acked - RATE_HZ * 1.0, \
         f'lost {(acked - ticks[-1]) / RATE_HZ:.2f} s of simulated data'
+
+
+def test_a_full_disk_leaves_the_bag_aside_and_the_same_recording_runs_again(nodes, probe,
+                                                                           tmp_path):
+    """The disk fills (injected: RLIMIT_FSIZE on the running recorder, so its next write
+    past the limit fails with EFBIG, as ENOSPC would): the recorder exits non-zero, leaves
+    nothing under the bag's name, and the same command again records to that name."""
+    import resource
+
+    from driver_sim.io.bag_paths import find_bags
+
+    args = ('-p', f'out_dir:={tmp_path / "bags"}', '-p', 'topics:=vehicle_state', '-p',
+            'flush_period_s:=0.1')
+    proc = nodes.start('recorder', *args)
+    session = tmp_path / 'bags' / 'standalone'
+    left = session / 'trial_00.partial' / 'trial_00'
+    probe.spin_until(lambda: list(left.glob('*.mcap')), 30.0, 'the bag to be opened')
+    (mcap,) = left.glob('*.mcap')
+    limit = mcap.stat().st_size + 64 * 1024
+    resource.prlimit(proc.pid, resource.RLIMIT_FSIZE, (limit, limit))
+    _publish_states(probe, 2.0)                      # ~1 MB: past the limit
+    assert proc.wait(timeout=60) != 0, nodes.log('recorder')
+    assert not (session / 'trial_00').exists()        # no half bag under the name
+    assert mcap.exists() and mcap.stat().st_size > 0  # the data kept for salvage
+    assert salvage_bag(session / 'trial_00').messages > 0
+
+    proc = nodes.start('recorder', *args)            # the same recording again
+    sent = _publish_states(probe, 1.0)
+    probe.spin_for(0.3)
+    assert nodes.stop('recorder') == 0
+    meta = read_bag_metadata(session / 'trial_00')
+    assert meta.message_count >= 0.5 * len(sent)
+    assert find_bags([tmp_path / 'bags']).bags == [session / 'trial_00',
+                                                   session / 'trial_00_salvaged']
