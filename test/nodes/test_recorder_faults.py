@@ -23,9 +23,16 @@ RATE_HZ = 500.0
 
 def _publish_states(probe, seconds: float) -> list[float]:
     """Publish VehicleState at 500 Hz stamped with wall time; returns the stamps sent."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
     pub = probe.node.create_publisher(VehicleState, 'vehicle_state', qos_profile_sensor_data)
+    diags = probe.collect(DiagnosticArray, '/diagnostics', 10)
     probe.spin_until(lambda: pub.get_subscription_count() > 0, 20.0, 'the recorder')
-    probe.spin_for(0.5)
+    # its 1 Hz diagnostics come from its executor: it spins, so the best-effort states are
+    # taken from the first one (before, a recorder still starting on a loaded machine
+    # dropped the first seconds, which these tests counted as lost at the kill)
+    probe.spin_until(lambda: any(st.name == 'recorder' for d in diags for st in d.status),
+                     30.0, "the recorder's executor to spin")
     sent = []
     t_next = time.monotonic()
     end = t_next + seconds
