@@ -23,9 +23,16 @@ RATE_HZ = 500.0
 
 def _publish_states(probe, seconds: float) -> list[float]:
     """Publish VehicleState at 500 Hz stamped with wall time; returns the stamps sent."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
     pub = probe.node.create_publisher(VehicleState, 'vehicle_state', qos_profile_sensor_data)
+    diags = probe.collect(DiagnosticArray, '/diagnostics', 10)
     probe.spin_until(lambda: pub.get_subscription_count() > 0, 20.0, 'the recorder')
-    probe.spin_for(0.5)
+    # its 1 Hz diagnostics come from its executor: it spins, so the best-effort states are
+    # taken from the first one (before, a recorder still starting on a loaded machine
+    # dropped the first seconds, which these tests counted as lost at the kill)
+    probe.spin_until(lambda: any(st.name == 'recorder' for d in diags for st in d.status),
+                     30.0, "the recorder's executor to spin")
     sent = []
     t_next = time.monotonic()
     end = t_next + seconds
@@ -125,3 +132,37 @@ def test_sigkilled_accelerated_recorder_loses_at_most_one_second_of_simulated_ti
     assert ticks.tolist() == list(range(ticks.size))          # nothing missing before
     assert ticks[-1] >= acked - RATE_HZ * 1.0, \
         f'lost {(acked - ticks[-1]) / RATE_HZ:.2f} s of simulated data'
+
+
+def test_a_full_disk_leaves_the_bag_aside_and_the_same_recording_runs_again(nodes, probe,
+                                                                           tmp_path):
+    """The disk fills (injected: RLIMIT_FSIZE on the running recorder, so its next write
+    past the limit fails with EFBIG, as ENOSPC would): the recorder exits non-zero, leaves
+    nothing under the bag's name, and the same command again records to that name."""
+    import resource
+
+    from driver_sim.io.bag_paths import find_bags
+
+    args = ('-p', f'out_dir:={tmp_path / "bags"}', '-p', 'topics:=vehicle_state', '-p',
+            'flush_period_s:=0.1')
+    proc = nodes.start('recorder', *args)
+    session = tmp_path / 'bags' / 'standalone'
+    left = session / 'trial_00.partial' / 'trial_00'
+    probe.spin_until(lambda: list(left.glob('*.mcap')), 30.0, 'the bag to be opened')
+    (mcap,) = left.glob('*.mcap')
+    limit = mcap.stat().st_size + 64 * 1024
+    resource.prlimit(proc.pid, resource.RLIMIT_FSIZE, (limit, limit))
+    _publish_states(probe, 2.0)                      # ~1 MB: past the limit
+    assert proc.wait(timeout=60) != 0, nodes.log('recorder')
+    assert not (session / 'trial_00').exists()        # no half bag under the name
+    assert mcap.exists() and mcap.stat().st_size > 0  # the data kept for salvage
+    assert salvage_bag(session / 'trial_00').messages > 0
+
+    proc = nodes.start('recorder', *args)            # the same recording again
+    sent = _publish_states(probe, 1.0)
+    probe.spin_for(0.3)
+    assert nodes.stop('recorder') == 0
+    meta = read_bag_metadata(session / 'trial_00')
+    assert meta.message_count >= 0.5 * len(sent)
+    assert find_bags([tmp_path / 'bags']).bags == [session / 'trial_00',
+                                                   session / 'trial_00_salvaged']
