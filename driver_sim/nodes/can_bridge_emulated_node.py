@@ -20,5 +20,4 @@ VIRTUAL_BUS = {'interface': 'virtual', 'channel': 'driver_sim'}
 def main(args: list[str] | None = None) -> None:
     """``ros2 run driver_sim can_bridge_emulated``."""
     run_nodes([lambda: WheelEmulatorNode(bus_defaults=VIRTUAL_BUS),
-               lambda: CanBridgeNode(bus_defaults=VIRTUAL_BUS)], 'can_bridge_emulated', args,
-              realtime=True)
+               lambda: CanBridgeNode(bus_defaults=VIRTUAL_BUS)], 'can_bridge_emulated', args)

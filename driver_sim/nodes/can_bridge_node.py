@@ -107,4 +107,4 @@ class CanBridgeNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run driver_sim can_bridge``."""
-    run_node(CanBridgeNode, 'can_bridge', args, realtime=True)
+    run_node(CanBridgeNode, 'can_bridge', args)

@@ -33,7 +33,7 @@ from rclpy.signals import SignalHandlerOptions
 from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.vehicle_model import VehicleParams
 from driver_sim.errors import ConfigError, DriverSimError
-from driver_sim.io.node_schema import CLOCK_MODE, RUN_ID, undeclared_anywhere
+from driver_sim.io.node_schema import CLOCK_MODE, NODE_SCHEMAS, RUN_ID, undeclared_anywhere
 from driver_sim.io.param_schema import SPEED_CHOICE, VEHICLE, Param, ParamGroup
 from driver_sim.io.params_file import flat_names, load_params
 from driver_sim.sim.realtime import (
@@ -59,6 +59,7 @@ __all__ = [
     'declare_group',
     'declare_param',
     'declare_realtime',
+    'is_hot_path',
     'declare_speed_choice',
     'declare_vehicle',
     'make_executor',
@@ -388,6 +389,12 @@ def declare_realtime(nodes: Sequence[Node]) -> RealtimeParams:
     return params
 
 
+def is_hot_path(nodes: Sequence[Node]) -> bool:
+    """Some node of the process is on the 500 Hz path (its schema says ``hot_path``)."""
+    return any(NODE_SCHEMAS[n.get_name()].hot_path for n in nodes
+               if n.get_name() in NODE_SCHEMAS)
+
+
 def _in_real_time(nodes: Sequence[Node]) -> bool:
     """No node of the process runs lock-step (``clock_mode: accelerated``)."""
     return all(not n.has_parameter('clock_mode')
@@ -414,8 +421,7 @@ class _OrphanWatch:
         return os.getppid() != self.parent
 
 
-def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None, *,
-             realtime: bool = False) -> None:
+def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> None:
     """``main`` of every node (Jazzy form): build, spin, shut down; exit 2 on bad config.
 
     Parameters
@@ -426,22 +432,20 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
         Node name for messages when the node cannot even be built.
     args : list of str, optional
         Command line (``--ros-args ...``).
-    realtime : bool, optional
-        A node of the 500 Hz path (see `run_nodes`).
     """
-    run_nodes([factory], name, args, realtime=realtime)
+    run_nodes([factory], name, args)
 
 
 def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
-              args: list[str] | None = None, *, realtime: bool = False) -> None:
+              args: list[str] | None = None) -> None:
     """``main`` of a process with one or more nodes on one executor (STYLE R15).
 
     Builds the nodes in order, spins them until SIGINT/SIGTERM, and on the way out calls
     each node's ``close()`` (if any) before destroying it, in reverse order. Exits with 2
     on a DriverSimError (bad configuration), 1 on any other exception.
 
-    A process of the 500 Hz path (`realtime`: vehicle_dynamics, can_bridge, wheel_emulator)
-    declares the ``realtime.*`` parameters (`driver_sim.sim.realtime.RealtimeParams`) and,
+    A process of the 500 Hz path (a node whose `io.node_schema.NodeSchema` is ``hot_path``:
+    vehicle_dynamics, can_bridge, wheel_emulator) declares the ``realtime.*`` parameters (`driver_sim.sim.realtime.RealtimeParams`) and,
     unless one of its nodes runs lock-step, applies them once built (real-time scheduling,
     locked memory, the GIL's switch interval, the GC frozen and collected between
     callbacks), logging one line per measure (what the OS refused, and what to do) and
@@ -470,6 +474,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
     try:
         for factory in factories:
             nodes.append(factory())
+        realtime = is_hot_path(nodes)
         rt = declare_realtime(nodes) if realtime else OFF
         for node in nodes:
             check_parameters(node, args)         # an unknown key: exit 2 at start-up

@@ -181,4 +181,4 @@ class VehicleDynamicsNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run driver_sim vehicle_dynamics``."""
-    run_node(VehicleDynamicsNode, 'vehicle_dynamics', args, realtime=True)
+    run_node(VehicleDynamicsNode, 'vehicle_dynamics', args)

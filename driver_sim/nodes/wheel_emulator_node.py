@@ -93,4 +93,4 @@ class WheelEmulatorNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run driver_sim wheel_emulator``."""
-    run_node(WheelEmulatorNode, 'wheel_emulator', args, realtime=True)
+    run_node(WheelEmulatorNode, 'wheel_emulator', args)

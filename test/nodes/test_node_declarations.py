@@ -25,6 +25,7 @@ _DECLARED = textwrap.dedent("""\
     import rclpy
     from driver_sim.nodes.can_bridge_emulated_node import VIRTUAL_BUS
     from driver_sim.nodes.can_bridge_node import CanBridgeNode
+    from driver_sim.nodes.common import declare_realtime, is_hot_path
     from driver_sim.nodes.lateral_error_node import LateralErrorNode
     from driver_sim.nodes.recorder_node import RecorderNode
     from driver_sim.nodes.road_server_node import RoadServerNode
@@ -41,6 +42,8 @@ _DECLARED = textwrap.dedent("""\
     declared = {}
     for make in factories:
         node = make()
+        if is_hot_path([node]):        # as run_nodes does for a process of the 500 Hz path
+            declare_realtime([node])
         declared[node.get_name()] = sorted(node._parameters)
         closer = getattr(node, 'close', None)
         if closer is not None:
