@@ -445,7 +445,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
     on a DriverSimError (bad configuration), 1 on any other exception.
 
     A process of the 500 Hz path (a node whose `io.node_schema.NodeSchema` is ``hot_path``:
-    vehicle_dynamics, can_bridge, wheel_emulator) declares the ``realtime.*`` parameters (`driver_sim.sim.realtime.RealtimeParams`) and,
+    vehicle_dynamics, can_bridge, wheel_emulator) declares the ``realtime.*`` parameters
+    (`driver_sim.sim.realtime.RealtimeParams`) and,
     unless one of its nodes runs lock-step, applies them once built (real-time scheduling,
     locked memory, the GIL's switch interval, the GC frozen and collected between
     callbacks), logging one line per measure (what the OS refused, and what to do) and
