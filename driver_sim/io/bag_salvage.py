@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import shutil
 import sqlite3
 import struct
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -212,6 +214,39 @@ def _read_mcap(path: Path) -> tuple[dict[int, Any], dict[int, Any], list[Any],
     return schemas, channels, messages, skipped, not footer
 
 
+def _read_sqlite(path: Path) -> tuple[list[tuple[str, str, str]], list[tuple[int, int, bytes]]]:
+    """Connections and rows of a rosbag2 sqlite3 file, read from a copy.
+
+    A writer killed mid-transaction leaves a hot journal (``-journal``/``-wal``) that sqlite
+    must roll back or replay before it reads, which a read-only open cannot do ("attempt to
+    write a readonly database"). The file and its journals are copied to a temporary
+    directory and opened there: the recovery happens on the copy, the original is untouched.
+    """
+    conns: list[tuple[str, str, str]] = []
+    with tempfile.TemporaryDirectory(prefix='driver_sim_salvage_') as tmp:
+        copy = Path(tmp) / path.name
+        for suffix in ('', '-journal', '-wal', '-shm'):
+            part = path.with_name(path.name + suffix)
+            if part.exists():
+                shutil.copyfile(part, copy.with_name(copy.name + suffix))
+        db = sqlite3.connect(copy)
+        try:
+            defs = {r[0]: r[1] for r in db.execute(
+                'SELECT topic_type, encoded_message_definition FROM message_definitions')}
+            index = {}
+            for tid, name, mtype in db.execute('SELECT id, name, type FROM topics'):
+                index[tid] = len(conns)
+                conns.append((name, mtype, defs.get(mtype, '')))
+            rows = [(index[t], ts, bytes(d)) for t, ts, d in db.execute(
+                'SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp')]
+        except sqlite3.DatabaseError as err:
+            raise BagFormatError(f'{path} is not a readable rosbag2 sqlite3 file ({err})') \
+                from err
+        finally:
+            db.close()
+    return conns, rows
+
+
 def salvage_bag(bag: str | Path, out: str | Path | None = None) -> SalvageReport:
     """Recover the messages of a bag that was not closed.
 
@@ -264,21 +299,7 @@ def salvage_bag(bag: str | Path, out: str | Path | None = None) -> SalvageReport
         rows = [(index[m.channel_id], m.log_time, m.data) for m in messages
                 if m.channel_id in index]
     else:
-        db = sqlite3.connect(f'file:{path}?mode=ro', uri=True)
-        try:
-            defs = {r[0]: r[1] for r in db.execute(
-                'SELECT topic_type, encoded_message_definition FROM message_definitions')}
-            index = {}
-            for tid, name, mtype in db.execute('SELECT id, name, type FROM topics'):
-                index[tid] = len(conns)
-                conns.append((name, mtype, defs.get(mtype, '')))
-            rows = [(index[t], ts, bytes(d)) for t, ts, d in db.execute(
-                'SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp')]
-        except sqlite3.DatabaseError as err:
-            raise BagFormatError(f'{path} is not a readable rosbag2 sqlite3 file ({err})') \
-                from err
-        finally:
-            db.close()
+        conns, rows = _read_sqlite(path)
     for _, mtype, msgdef in conns:
         if msgdef:
             store.register(get_types_from_msg(msgdef, mtype))

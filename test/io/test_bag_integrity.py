@@ -107,3 +107,39 @@ def test_salvage_of_pure_garbage_says_so(tmp_path):
     (tmp_path / 'g' / 'g.mcap').write_bytes(bytes(range(256)) * 64)
     with pytest.raises(BagFormatError, match='no intact MCAP record'):
         salvage_bag(tmp_path / 'g')
+
+
+def test_salvage_of_a_sqlite_bag_killed_mid_transaction_recovers_it_from_a_copy(tmp_path):
+    """A writer killed inside a transaction leaves a hot journal: a read-only open of the
+    file fails ("attempt to write a readonly database", seen after a SIGKILLed recorder);
+    salvage rolls the journal back on a copy and leaves the original as it found it."""
+    import shutil
+    import sqlite3
+
+    w = BagWriter(tmp_path / 'src', {'vehicle_state': STATE}, storage='sqlite3')
+    for k in range(100):
+        w.write('vehicle_state', k * 1_000_000, state_cdr(k))
+    w.close()
+    (db3,) = (tmp_path / 'src').glob('*.db3')
+    killed = tmp_path / 'killed'
+    killed.mkdir()
+    db = sqlite3.connect(db3)
+    db.execute('PRAGMA cache_size = 1')      # the changed pages spill into the file
+    db.execute('BEGIN')
+    db.execute('DELETE FROM messages')       # uncommitted: the journal holds the old pages
+    for f in db3.parent.iterdir():           # the files as a SIGKILL would leave them
+        shutil.copyfile(f, killed / f.name)
+    db.rollback()
+    db.close()
+    journal = killed / f'{db3.name}-journal'
+    assert journal.exists()
+    before = {f.name: f.read_bytes() for f in killed.iterdir()}
+    with pytest.raises(sqlite3.OperationalError, match='readonly'):
+        ro = sqlite3.connect(f'file:{killed / db3.name}?mode=ro', uri=True)
+        try:
+            ro.execute('SELECT COUNT(*) FROM messages').fetchone()
+        finally:
+            ro.close()
+    report = salvage_bag(killed, tmp_path / 'out')
+    assert report.per_topic == {'vehicle_state': 100}
+    assert {f.name: f.read_bytes() for f in killed.iterdir()} == before   # untouched
