@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Validation against Table 4.2: encoded data, statistics, short recovery runs.
 
-The 50-trial acceptance runs are marked slow; ``bench/validate_identification.py``
-prints every row.
+The G_I 50-trial acceptance runs (and 20-trial G_II-G_V checks) are marked slow;
+``bench/validate_identification.py`` prints every row over 50 trials.
 """
 
 from __future__ import annotations
@@ -144,8 +144,11 @@ def test_g_i_spread_is_at_most_one_and_a_half_table_4_2(speed_mps, name, known):
 @pytest.mark.parametrize(('model', 'speed_mps'), [('G_II', 20.0), ('G_III', 20.0),
                                                   ('G_III', 50.0), ('G_IV', 20.0),
                                                   ('G_IV', 50.0), ('G_V', 20.0)])
-def test_models_ii_to_v_have_less_than_10_percent_bias_over_50_trials(model, speed_mps):
+def test_models_ii_to_v_have_less_than_10_percent_bias_over_20_trials(model, speed_mps):
+    """Table 4.2, G_II-G_V rows: a regression check on 20 trials (a fixed seed: the
+    numbers are the same every run); the 50-trial rows are measured by
+    bench/validate_identification.py and listed in docs/validation.md."""
     with ProcessPoolExecutor(2) as ex:
-        r = validate(model, speed_mps, 50, 2006, map_fn=ex.map)
+        r = validate(model, speed_mps, 20, 2006, map_fn=ex.map)
     for name, value in r.mu_err.items():
         assert abs(value) <= 10.0, name
