@@ -195,7 +195,7 @@ class Engine:
         a2d = self.base.aspect2d
         aspect = self.params.width_px / self.params.height_px
         right = aspect / 3.0 if self.params.three_screens else aspect
-        self.dial_radius = 0.34
+        self.dial_radius = 0.38
         self.dial_centre = (right - self.dial_radius - 0.06, -1.0 + self.dial_radius + 0.06)
         root = a2d.attachNewNode('speedometer')
         root.setPos(self.dial_centre[0], 0, self.dial_centre[1])

@@ -121,7 +121,7 @@ def needle_mesh() -> Mesh:
     The needle has no tail, so its pixels' centroid lies on its axis: tests read the
     speed back from the picture.
     """
-    needle = Mesh(np.array([[0.0, 0.045, 0.0], [0.0, -0.045, 0.0], [0.9, 0.0, 0.0]],
+    needle = Mesh(np.array([[0.0, 0.07, 0.0], [0.0, -0.07, 0.0], [0.88, 0.0, 0.0]],
                            np.float32),
                   np.tile(np.asarray(NEEDLE_COLOR, np.float32), (3, 1)),
                   np.array([[0, 1, 2]], np.int32))
