@@ -19,6 +19,7 @@ NODES = {
     'can_bridge': 'driver_sim.nodes.can_bridge_node:main',
     'wheel_emulator': 'driver_sim.nodes.wheel_emulator_node:main',
     'can_bridge_emulated': 'driver_sim.nodes.can_bridge_emulated_node:main',
+    'driver_display': 'driver_sim.nodes.driver_display_node:main',
 }
 
 
@@ -54,7 +55,7 @@ setup(
     python_requires='>=3.10',
     install_requires=['numpy', 'scipy', 'pyyaml', 'rosbags', 'statsmodels', 'mcap'],
     extras_require={'can': ['python-can', 'cantools'], 'plots': ['matplotlib'],
-                    'dask': ['dask[distributed]']},
+                    'dask': ['dask[distributed]'], 'display': ['panda3d==1.10.16']},
     zip_safe=True,
     cmdclass={'build_py': BuildWithInterfaces},
     maintainer='driver_sim developers',

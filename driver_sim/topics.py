@@ -106,6 +106,8 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
           'every driver instant (virtual driver)', publishers=(_DRIVER,),
           subscribers=(_RECORDER,)),
     Topic('wheel_state', _MSGS + 'WheelState', 'stream', 'every wheel frame (CAN bridge)'),
+    Topic('frame_timing', _MSGS + 'FrameTiming', 'stream',
+          'every presented frame (driver_display): state age, frame interval'),
     Topic('vehicle_pose', 'geometry_msgs/msg/PoseStamped', 'default',
           'pose_rate_hz (visualisation)', publishers=(_VEHICLE,), subscribers=(_RECORDER,)),
     Topic('road_markers', 'visualization_msgs/msg/MarkerArray', 'latched',

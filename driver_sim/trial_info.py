@@ -48,6 +48,9 @@ class TrialInfo:
         Session id ('standalone' for a recorder with no runner, 'simulation' offline).
     trial_index : int
         0-based position in the session.
+    trial_count : int
+        Trials in the session (0: unknown); the display shows "session complete" after
+        the last.
     event : str
         The trial event this came with: ``start`` or ``end``.
     track : int or None
@@ -97,6 +100,7 @@ class TrialInfo:
     run_id: str = ''
     session: str = ''
     trial_index: int = 0
+    trial_count: int = 0
     event: str = 'start'
     track: int | None = None
     speed_mps: float = 0.0

@@ -7,6 +7,7 @@ find_package(std_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DriverInternals.msg"
+  "msg/FrameTiming.msg"
   "msg/LateralError.msg"
   "msg/Pedals.msg"
   "msg/Road.msg"

@@ -29,7 +29,7 @@ def test_road_and_trial_events_are_latched_and_the_streams_are_streams():
     assert TOPICS['step_ack'].qos == 'ack'
     assert all(TOPICS[n].qos == 'stream' for n in (
         'vehicle_state', 'vehicle_state_sampled', 'steer_cmd', 'pedals', 'torque_demand',
-        'lateral_error', 'driver_internals', 'wheel_state'))
+        'lateral_error', 'driver_internals', 'wheel_state', 'frame_timing'))
     assert all(t.qos in QOS_CLASSES and t.rate for t in TOPICS.values())
 
 

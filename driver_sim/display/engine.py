@@ -102,7 +102,7 @@ class Engine:
     params : DisplayParams
         Mode, size, field of view, screens, speedometer unit.
     tag : FrameTag, optional
-        Frame tag layout.
+        Frame tag layout (default: 16 squares of 8 px in the top-left corner).
 
     Raises
     ------
@@ -110,11 +110,11 @@ class Engine:
         ``window`` mode and no window can be opened (no X display).
     """
 
-    def __init__(self, params: DisplayParams, tag: FrameTag = FrameTag()) -> None:
+    def __init__(self, params: DisplayParams, tag: FrameTag | None = None) -> None:
         if params.display not in ('window', 'offscreen'):
             raise ConfigError(f'the engine draws display window or offscreen, not '
                               f'{params.display!r}')
-        self.params, self.tag = params, tag
+        self.params, self.tag = params, tag if tag is not None else FrameTag()
         self.dial = Dial(params.speed_unit, params.speedometer_max_mps)
         self._open()
 

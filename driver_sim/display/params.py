@@ -106,7 +106,7 @@ class DisplayParams:
                 raise ConfigError(f'{name} must be finite and > 0, got {value!r}')
         if not self.hfov_rad < math.pi:
             raise ConfigError(f'hfov_rad must be < pi (one screen), got {self.hfov_rad!r}')
-        if not 0.0 <= self.max_extrapolation_s:
+        if not self.max_extrapolation_s >= 0.0:
             raise ConfigError('max_extrapolation_s must be >= 0, got '
                               f'{self.max_extrapolation_s!r}')
 

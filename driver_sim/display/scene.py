@@ -304,10 +304,10 @@ def build_scene(road: Road, params: DisplayParams, *, rng: np.random.Generator,
         raise RoadError(f'road {road.name!r} is {road.length_m:.0f} m long; the display builds '
                         f'roads of at most {MAX_ROAD_LENGTH_M:.0f} m: split the session')
     start = float(road.s_m[0]) - layout.margin_before_m
-    L = params.chunk_length_m
-    n_chunks = int(math.ceil((float(road.s_m[-1]) + layout.margin_after_m - start) / L))
-    end = start + n_chunks * L
-    per = max(int(math.ceil(L / layout.sample_m)), 1)       # samples per chunk
+    chunk_m = params.chunk_length_m
+    n_chunks = int(math.ceil((float(road.s_m[-1]) + layout.margin_after_m - start) / chunk_m))
+    end = start + n_chunks * chunk_m
+    per = max(int(math.ceil(chunk_m / layout.sample_m)), 1)       # samples per chunk
     s = np.linspace(start, end, n_chunks * per + 1)
     x, y = road.position_at(s)
     psi = road.heading_at(s)
@@ -336,7 +336,7 @@ def build_scene(road: Road, params: DisplayParams, *, rng: np.random.Generator,
     dash_c, dash_s = _dashes(road, start, end, layout)
     post_c, post_s = _posts(road, start, end, barrier_d, layout)
     trees = _place_trees(road, start, end, params, layout, rng)
-    bounds = start + L * np.arange(n_chunks + 1)
+    bounds = np.asarray(start + chunk_m * np.arange(n_chunks + 1), dtype=np.float64)
     dash_i, post_i, tree_i = (np.searchsorted(v, bounds) for v in (dash_s, post_s, trees.s_m))
 
     def build(j: int) -> SceneChunk:
@@ -350,4 +350,4 @@ def build_scene(road: Road, params: DisplayParams, *, rng: np.random.Generator,
         return SceneChunk(j, float(bounds[j]), float(bounds[j + 1]),
                           {**{k: concat(v) for k, v in meshes.items()}, 'tree': tree})
 
-    return Scene(road, trees, L, bounds, build, layout)
+    return Scene(road, trees, chunk_m, bounds, build, layout)

@@ -12,24 +12,39 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from driver_sim.core.road import Road, project_point
-from driver_sim.display.camera import PoseTracker, ViewState, eye_pose
+from driver_sim.display.camera import EyePose, PoseTracker, ViewState, eye_pose
 from driver_sim.display.params import DisplayParams
 from driver_sim.display.scene import Scene, build_scene
 from driver_sim.display.screens import SessionScreens
 from driver_sim.display.timing import FrameTimingStats
 from driver_sim.trial_info import TrialInfo
 
-__all__ = ['FrameRecord', 'DriverView', 'tree_rng']
+__all__ = ['DriverView', 'FrameRecord', 'Renderer', 'tree_rng']
 
 
 def tree_rng(road_seed: int | None) -> np.random.Generator:
     """The trees' randomness of a trial: ``default_rng([road_seed, 1])`` (0 if unknown), so
     the same trial looks the same every time and trees do not repeat the road's draws."""
     return np.random.default_rng([int(road_seed or 0), 1])
+
+
+class Renderer(Protocol):
+    """What DriverView needs of a renderer (`driver_sim.display.engine.Engine`)."""
+
+    def set_scene(self, scene: Scene) -> None:
+        """Draw `scene` from now on."""
+
+    def show(self, pose: EyePose | None, speed_mps: float, counter: int,
+             text: str | None = None, s_m: float | None = None) -> None:
+        """Set the next frame's content."""
+
+    def render(self) -> float:
+        """Draw and present the frame."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,7 +94,7 @@ class DriverView:
         Wall clock for render durations (tests inject one).
     """
 
-    def __init__(self, params: DisplayParams, engine: object | None = None,
+    def __init__(self, params: DisplayParams, engine: Renderer | None = None,
                  monotonic: Callable[[], float] = time.monotonic) -> None:
         self.params, self.engine, self._mono = params, engine, monotonic
         self.tracker = PoseTracker(params)
@@ -102,7 +117,7 @@ class DriverView:
         self._scene_key, self.road_trial, self._s_hint = key, trial_index, None
         self.tracker.reset()
         if self.engine is not None:
-            self.engine.set_scene(self.scene)  # type: ignore[attr-defined]
+            self.engine.set_scene(self.scene)
 
     def on_trial(self, info: TrialInfo, now_s: float) -> None:
         """A trial event."""
@@ -140,8 +155,8 @@ class DriverView:
             s_m = (self._s_of(pose.x_m, pose.y_m)
                    if pose is not None and self.scene is not None else None)
             speed = got[0].speed_mps if got is not None else 0.0
-            self.engine.show(pose, speed, counter, text, s_m)  # type: ignore[attr-defined]
-            self.engine.render()  # type: ignore[attr-defined]
+            self.engine.show(pose, speed, counter, text, s_m)
+            self.engine.render()
         render_s = self._mono() - start
         self._render_estimate_s += 0.1 * (render_s - self._render_estimate_s)
         presented = now_s + render_s

@@ -157,7 +157,8 @@ class ExperimentRunner:
                          **params_for(s.speed_choice, 'virtual_driver').get('speed_choice', {})}
                         if s.speed_choice else {})
         return TrialInfo(
-            session=s.name, trial_index=trial.index, track=trial.track,
+            session=s.name, trial_index=trial.index, trial_count=len(s.trials),
+            track=trial.track,
             speed_mps=trial.speed_mps, width_m=trial.width_m, warmup_s=trial.warmup_s,
             initial_speed_mps=trial.initial_speed_mps, max_duration_s=trial.max_duration_s,
             duration_s=trial.duration_s, time_limit_s=trial.time_limit_s, start_time_s=t0_s,

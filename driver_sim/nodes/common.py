@@ -277,7 +277,8 @@ class _OrphanWatch:
         return os.getppid() != self.parent
 
 
-def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> None:
+def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None, *,
+             spin: Callable[[Any, list[Node]], None] | None = None) -> None:
     """``main`` of every node (Jazzy form): build, spin, shut down; exit 2 on bad config.
 
     Parameters
@@ -288,12 +289,15 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
         Node name for messages when the node cannot even be built.
     args : list of str, optional
         Command line (``--ros-args ...``).
+    spin : callable, optional
+        See `run_nodes`.
     """
-    run_nodes([factory], name, args)
+    run_nodes([factory], name, args, spin=spin)
 
 
 def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
-              args: list[str] | None = None) -> None:
+              args: list[str] | None = None, *,
+              spin: Callable[[Any, list[Node]], None] | None = None) -> None:
     """``main`` of a process with one or more nodes on one executor (STYLE R15).
 
     Builds the nodes in order, spins them until SIGINT/SIGTERM, and on the way out calls
@@ -309,6 +313,10 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
     args : list of str, optional
         Command line (``--ros-args ...``); a ``--params-file`` keyed by node name reaches
         each node.
+    spin : callable, optional
+        ``spin(executor, nodes)`` replaces one ``executor.spin_once(timeout_sec=0.1)`` of
+        the loop, for a node that drives its own loop (the display: render a frame, serve
+        the callbacks until the next). It should return within about 0.1 s.
     """
     # Our own SIGINT/SIGTERM handling: the events executor's spin() ignores rclpy's
     # handlers (checked on rclpy 7.1.6), so spin_once in a loop that watches a flag.
@@ -330,7 +338,10 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
             profiler.enable()
         orphan = _OrphanWatch()
         while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+            if spin is None:
+                executor.spin_once(timeout_sec=0.1)
+            else:
+                spin(executor, nodes)
             if orphan.check():
                 print(f'[{name}] the experiment runner (pid {orphan.parent}) is gone; '
                       'shutting down', file=sys.stderr, flush=True)

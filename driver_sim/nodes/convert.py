@@ -16,9 +16,12 @@ from visualization_msgs.msg import Marker, MarkerArray
 from driver_sim.core.driver_step import DriverSample
 from driver_sim.core.lateral_error import LateralErrorSample
 from driver_sim.core.road import Road
+from driver_sim.display.camera import ViewState
+from driver_sim.display.view import FrameRecord
 from driver_sim.trial_info import TrialInfo
 from driver_sim_msgs.msg import (
     DriverInternals,
+    FrameTiming,
     LateralError,
     Pedals,
     SteerCommand,
@@ -33,6 +36,7 @@ __all__ = [
     'FRAME_ID',
     'ack',
     'driver_internals',
+    'frame_timing',
     'lateral_error',
     'pedals',
     'pose',
@@ -48,6 +52,7 @@ __all__ = [
     'trial_from_msg',
     'vehicle_state',
     'vehicle_state_array',
+    'view_state',
 ]
 
 FRAME_ID = 'map'
@@ -261,4 +266,27 @@ def ack(*, node_name: str, trial_index: int, tick: int, status: str, t_s: float)
     msg.header.stamp = stamp(t_s)
     msg.node_name, msg.trial_index, msg.tick, msg.status = node_name, int(trial_index), \
         int(tick), status
+    return msg
+
+
+def view_state(msg: VehicleState) -> ViewState:
+    """What the driver display needs of a VehicleState."""
+    return ViewState(seconds(msg.header.stamp), int(msg.tick), int(msg.trial_index), msg.x_m,
+                     msg.y_m, msg.yaw_rad, msg.lateral_velocity_mps, msg.yaw_rate_radps,
+                     msg.speed_mps)
+
+
+def frame_timing(record: FrameRecord) -> FrameTiming:
+    """FrameTiming of one presented frame (stamp: its presentation time)."""
+    msg = FrameTiming()
+    msg.header.stamp = stamp(record.presented_s)
+    msg.header.frame_id = FRAME_ID
+    msg.frame = int(record.frame)
+    st = record.state
+    if st is not None:
+        msg.trial_index, msg.state_tick, msg.state_stamp_s = st.trial_index, st.tick, st.t_s
+    msg.state_age_s = float('nan') if record.state_age_s is None else record.state_age_s
+    msg.extrapolation_s = record.extrapolation_s
+    msg.frame_interval_s = record.frame_interval_s
+    msg.render_s = record.render_s
     return msg
