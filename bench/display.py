@@ -6,8 +6,9 @@
    1280x720 side by side (each size in its own process: ShowBase is one per process).
 2. ``latency``: the installed ``driver_display`` node (offscreen 800x450, 60 Hz) in its own
    process; this process publishes the road, a trial start and ``vehicle_state`` at 500 Hz
-   stamped with the wall clock, and reads the node's ``frame_timing``: the state age at
-   presentation (state stamp -> frame presented) p50/p95/p99, and the frame rate.
+   stamped with the wall clock, and reads the node's ``frame_timing`` (after a 2 s
+   warm-up): the state age at presentation (state stamp -> frame presented) p50/p95/p99,
+   the frame rate, and the publisher's own gaps (a starved publisher ages every frame).
 
 Targets (reported, not asserted): >= 50 frames/s at 800x450 in software; p95 <= 30 ms.
 Run from the repository root after ``make setup``:
@@ -149,6 +150,8 @@ def _latency(duration_s: float) -> dict[str, float]:
         stop = threading.Event()
         t0 = time.monotonic()
 
+        sent_s: list[float] = []
+
         def publish_states() -> None:                    # 500 Hz, stamped with wall time
             k, period = 0, 0.002
             nxt = time.monotonic()
@@ -157,8 +160,9 @@ def _latency(duration_s: float) -> dict[str, float]:
                 x, y = road.position_at(s % 3500.0)
                 st = np.array([float(x), float(y), float(road.heading_at(s % 3500.0)),
                                0.0, 0.0, 30.0])
+                sent_s.append(time.time())
                 state_pub.publish(convert.vehicle_state(
-                    st, t_s=time.time(), trial_index=0, tick=k, steer_rad=0.0,
+                    st, t_s=sent_s[-1], trial_index=0, tick=k, steer_rad=0.0,
                     throttle=0.0, accel_mps2=0.0, stale=False, done=False))
                 k += 1
                 nxt += period
@@ -174,6 +178,9 @@ def _latency(duration_s: float) -> dict[str, float]:
                 if time.monotonic() > end or proc.poll() is not None:
                     raise SystemExit('driver_display gave no frame timing:\n'
                                      + (Path(tmp) / 'display.log').read_text()[-3000:])
+                executor.spin_once(timeout_sec=0.05)
+            warm = time.monotonic() + 2.0               # start-up: discovery, first scene
+            while time.monotonic() < warm:
                 executor.spin_once(timeout_sec=0.05)
             first = len(timing)
             end = time.monotonic() + duration_s
@@ -198,7 +205,11 @@ def _latency(duration_s: float) -> dict[str, float]:
             'latency_ms_p95': round(float(np.percentile(age, 95)), 2),
             'latency_ms_p99': round(float(np.percentile(age, 99)), 2),
             'frame_interval_ms_p95': round(float(np.percentile(interval, 95)), 2),
-            'frame_interval_ms_max': round(float(interval.max()), 2)}
+            'frame_interval_ms_max': round(float(interval.max()), 2),
+            # the publisher's own gaps: a starved publisher ages every frame after it
+            'publisher_hz': round((len(sent_s) - 1) / float(np.ptp(sent_s)), 1),
+            'publisher_gap_ms_p99': round(1e3 * float(np.percentile(np.diff(sent_s), 99)), 2),
+            'publisher_gap_ms_max': round(1e3 * float(np.diff(sent_s).max()), 2)}
 
 
 def main() -> None:

@@ -278,7 +278,8 @@ class _OrphanWatch:
 
 
 def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None, *,
-             spin: Callable[[Any, list[Node]], None] | None = None) -> None:
+             spin: Callable[[Any, list[Node]], None] | None = None,
+             executor: Callable[[], Any] | None = None) -> None:
     """``main`` of every node (Jazzy form): build, spin, shut down; exit 2 on bad config.
 
     Parameters
@@ -289,15 +290,16 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
         Node name for messages when the node cannot even be built.
     args : list of str, optional
         Command line (``--ros-args ...``).
-    spin : callable, optional
+    spin, executor : callable, optional
         See `run_nodes`.
     """
-    run_nodes([factory], name, args, spin=spin)
+    run_nodes([factory], name, args, spin=spin, executor=executor)
 
 
 def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
               args: list[str] | None = None, *,
-              spin: Callable[[Any, list[Node]], None] | None = None) -> None:
+              spin: Callable[[Any, list[Node]], None] | None = None,
+              executor: Callable[[], Any] | None = None) -> None:
     """``main`` of a process with one or more nodes on one executor (STYLE R15).
 
     Builds the nodes in order, spins them until SIGINT/SIGTERM, and on the way out calls
@@ -317,6 +319,10 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
         ``spin(executor, nodes)`` replaces one ``executor.spin_once(timeout_sec=0.1)`` of
         the loop, for a node that drives its own loop (the display: render a frame, serve
         the callbacks until the next). It should return within about 0.1 s.
+    executor : callable, optional
+        Builds the executor instead of `make_executor` (the display takes a
+        SingleThreadedExecutor: the events executor queues every message of a keep-last-1
+        subscription, so a loop busy drawing fell seconds behind the newest state).
     """
     # Our own SIGINT/SIGTERM handling: the events executor's spin() ignores rclpy's
     # handlers (checked on rclpy 7.1.6), so spin_once in a loop that watches a flag.
@@ -331,7 +337,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
     try:
         for factory in factories:
             nodes.append(factory())
-        executor = make_executor()
+        executor = (make_executor if executor is None else executor)()
         for node in nodes:
             executor.add_node(node)
         if profiler is not None:

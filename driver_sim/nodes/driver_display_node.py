@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from driver_sim.display.params import DisplayParams
@@ -117,4 +118,5 @@ class DriverDisplayNode(Node):
 def main(args: list[str] | None = None) -> None:
     """``ros2 run driver_sim driver_display``."""
     run_node(DriverDisplayNode, 'driver_display', args,
-             spin=lambda ex, nodes: nodes[0].spin_frame(ex, nodes))
+             spin=lambda ex, nodes: nodes[0].spin_frame(ex, nodes),
+             executor=SingleThreadedExecutor)     # keep-last-1 kept (see run_nodes)

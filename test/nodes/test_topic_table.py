@@ -39,6 +39,8 @@ WIRING: dict[str, tuple[str, set[str], set[str]]] = {
                    {'torque_demand'}),
     'wheel_emulator': ('realtime', {'/diagnostics'}, {'hand_target', 'pedal_target'}),
     'experiment_runner': ('accelerated', {'trial'}, {'vehicle_state_sampled', 'step_ack'}),
+    'driver_display': ('realtime', {'frame_timing', '/diagnostics'},
+                       {'road', 'trial', 'vehicle_state'}),
 }
 
 
@@ -69,6 +71,7 @@ def test_every_topic_of_the_graph_is_in_the_table_with_its_type_and_qos(nodes, p
     nodes.start('recorder', *fast, '-p', f'out_dir:={tmp_path / "bags"}', '-p',
                 'auto_trial:=false')
     nodes.start('can_bridge_emulated', *vehicle)
+    nodes.start('driver_display', '-p', 'display:=none')
     runner = RunnerNode(probe.context, accelerated=True)
     try:
         node = probe.node
