@@ -54,7 +54,9 @@ setup(
     python_requires='>=3.10',
     install_requires=['numpy', 'scipy', 'pyyaml', 'rosbags', 'statsmodels', 'mcap'],
     extras_require={'can': ['python-can', 'cantools'], 'plots': ['matplotlib'],
-                    'dask': ['dask[distributed]']},
+                    'dask': ['dask[distributed]'],
+                    # display/: sound output, desk mode, game wheels (SDL)
+                    'display': ['pygame']},
     zip_safe=True,
     cmdclass={'build_py': BuildWithInterfaces},
     maintainer='driver_sim developers',
