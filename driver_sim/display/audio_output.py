@@ -25,7 +25,6 @@ the GIL during the call); pygame's ``close`` then only forgets the id.
 from __future__ import annotations
 
 import ctypes
-import glob
 import os
 import threading
 import warnings
@@ -37,6 +36,7 @@ import numpy as np
 
 from driver_sim.core.param_meta import param
 from driver_sim.display.audio import SoundSynth
+from driver_sim.display.sdl import sdl_library
 from driver_sim.errors import ConfigError, DriverSimWarning
 
 __all__ = ['AUDIO_MODES', 'AudioOutput', 'AudioOutputParams']
@@ -54,54 +54,26 @@ class AudioOutputParams:
     ----------
     audio : str
         ``on``: an SDL output device; ``none``: no sound at all.
-    block_s : float
+    audio_block_s : float
         Length of one audio callback's block [s]: the output latency is about two blocks.
-    device : str
+    audio_device : str
         SDL output device name; empty: the first the driver lists.
     """
 
     audio: str = param('on', unit='', doc='sound: on (SDL output device) or none',
                        choices=AUDIO_MODES)
-    block_s: float = param(0.01, unit='s', doc='audio callback block (latency ~2 blocks)',
+    audio_block_s: float = param(0.01, unit='s', doc='audio callback block (latency ~2 blocks)',
                            range=(0.001, 0.1))
-    device: str = param('', unit='', doc='SDL output device name; empty: the first listed')
+    audio_device: str = param('', unit='', doc='SDL output device name; empty: the first '
+                              'listed')
 
     def __post_init__(self) -> None:
         if self.audio not in AUDIO_MODES:
             raise ConfigError(f'audio must be one of {", ".join(AUDIO_MODES)}, got '
                               f'{self.audio!r}')
-        if not 0.001 <= self.block_s <= 0.1:
-            raise ConfigError(f'block_s must be in [0.001, 0.1] s, got {self.block_s!r}')
-
-
-_SDL_LIB: list[ctypes.CDLL | None] = []
-
-
-def _sdl_library() -> ctypes.CDLL | None:
-    """pygame's own libSDL2, already loaded in this process (None if not found)."""
-    if not _SDL_LIB:
-        paths: list[str] = []
-        try:
-            with open('/proc/self/maps') as maps:
-                paths = sorted({line.split()[-1] for line in maps if 'libSDL2-2' in line})
-        except OSError:
-            pass
-        if not paths:
-            import pygame
-            here = os.path.dirname(pygame.__file__)
-            paths = sorted(glob.glob(os.path.join(here, os.pardir, 'pygame.libs', 'libSDL2*'))
-                           + glob.glob(os.path.join(here, '*SDL2*')))
-        lib = None
-        for path in paths:
-            try:
-                lib = ctypes.CDLL(path)
-                lib.SDL_PauseAudioDevice.restype = None
-                lib.SDL_CloseAudioDevice.restype = None
-                break
-            except (OSError, AttributeError):
-                lib = None
-        _SDL_LIB.append(lib)
-    return _SDL_LIB[0]
+        if not 0.001 <= self.audio_block_s <= 0.1:
+            raise ConfigError(f'audio_block_s must be in [0.001, 0.1] s, got '
+                              f'{self.audio_block_s!r}')
 
 
 def _warn(text: str) -> None:
@@ -142,7 +114,7 @@ class AudioOutput:
         self.callback_errors = 0
         self.last_error = ''
         self.device_name = ''
-        self.block_samples = max(1, int(round(self.params.block_s
+        self.block_samples = max(1, int(round(self.params.audio_block_s
                                               * synth.params.sample_rate_hz)))
 
     def start(self) -> bool:
@@ -167,7 +139,7 @@ class AudioOutput:
 
     @staticmethod
     def _sdl_pause(device: Any, pause_on: int) -> None:
-        lib = _sdl_library()
+        lib = sdl_library()
         if lib is None:
             device.pause(pause_on)
         else:
@@ -191,7 +163,7 @@ class AudioOutput:
         if not names:
             raise ConfigError(f'no audio output device (SDL_AUDIODRIVER={driver!r} lists '
                               'none)')
-        name = self.params.device or names[0]
+        name = self.params.audio_device or names[0]
         if name not in names:
             raise ConfigError(f'audio device {name!r} not found; devices: {", ".join(names)}')
         device = sdl_audio.AudioDevice(
@@ -218,7 +190,7 @@ class AudioOutput:
             device, self._device = self._device, None
             self.active = False
         if device is not None:
-            lib = _sdl_library()
+            lib = sdl_library()
             if lib is not None:             # without the GIL: the callback may be waiting
                 lib.SDL_PauseAudioDevice(ctypes.c_uint32(device.deviceid), ctypes.c_int(1))
                 lib.SDL_CloseAudioDevice(ctypes.c_uint32(device.deviceid))

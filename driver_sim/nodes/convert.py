@@ -16,6 +16,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from driver_sim.core.driver_step import DriverSample
 from driver_sim.core.lateral_error import LateralErrorSample
 from driver_sim.core.road import Road
+from driver_sim.display.desk_input import InputSample
 from driver_sim.trial_info import TrialInfo
 from driver_sim_msgs.msg import (
     DriverInternals,
@@ -33,6 +34,7 @@ __all__ = [
     'FRAME_ID',
     'ack',
     'driver_internals',
+    'human_input',
     'lateral_error',
     'pedals',
     'pose',
@@ -173,13 +175,25 @@ def torque_demand(torque_nm: float, *, t_s: float) -> TorqueDemand:
     return msg
 
 
-def pedals(throttle_ratio: float, brake_ratio: float, *, stamp_msg: Time) -> Pedals:
+def pedals(throttle_ratio: float, brake_ratio: float, *, stamp_msg: Time,
+           stale: bool = False) -> Pedals:
     """Pedals, stamped with the vehicle state they answer (a virtual driver's)."""
     msg = Pedals()
     msg.header.stamp = stamp_msg
     msg.throttle_ratio = float(throttle_ratio)
     msg.brake_ratio = float(brake_ratio)
+    msg.stale = bool(stale)
     return msg
+
+
+def human_input(sample: InputSample, *, stamp_msg: Time) -> tuple[SteerCommand, Pedals]:
+    """steer_cmd (source HUMAN) and pedals of a desk or game-wheel sample, as the CAN
+    bridge publishes its wheel and pedal frames (stamped on arrival, ``stale`` passed on)."""
+    steer = steer_command(sample.steer_rad, sample.steer_rate_radps,
+                          source=SteerCommand.SOURCE_HUMAN, stamp_msg=stamp_msg,
+                          stale=sample.stale)
+    return steer, pedals(sample.throttle_ratio, sample.brake_ratio, stamp_msg=stamp_msg,
+                         stale=sample.stale)
 
 
 def steer_command(angle_rad: float, rate_radps: float, *, source: int, stamp_msg: Time,

@@ -34,7 +34,7 @@ def main() -> None:
     synth.set_state(speed_mps=20.0, out_of_lane=False)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter('always')
-        out = AudioOutput(synth, AudioOutputParams(audio=audio, device=device))
+        out = AudioOutput(synth, AudioOutputParams(audio=audio, audio_device=device))
         active = out.start()
         marks = {}
         if active:

@@ -98,5 +98,5 @@ def test_audio_none_opens_nothing_and_says_nothing(tmp_path):
 def test_bad_output_parameters_are_refused_by_name():
     with pytest.raises(ConfigError, match='audio must be one of on, none'):
         AudioOutputParams(audio='loud')
-    with pytest.raises(ConfigError, match='block_s'):
-        AudioOutputParams(block_s=0.5)
+    with pytest.raises(ConfigError, match='audio_block_s'):
+        AudioOutputParams(audio_block_s=0.5)

@@ -1,0 +1,81 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The display node's sound and human input: parameter groups and publishers (thin).
+
+Parameters (from the dataclasses of ``driver_sim.display``): ``sound.*`` (SoundParams),
+``audio``, ``audio_block_s``, ``audio_device`` (AudioOutputParams), ``desk.*`` (DeskParams)
+and ``joystick.*`` (JoystickParams). A human input source publishes ``steer_cmd``
+(SteerCommand, source HUMAN) and ``pedals`` (Pedals) from its sampling thread at its
+``rate_hz``, stamped with the node's clock when sampled, ``stale`` passed on, as the CAN
+bridge does for the wheel: the vehicle's arbitration takes whichever human source runs.
+"""
+
+from __future__ import annotations
+
+from rclpy.node import Node
+
+from driver_sim.display.audio import SoundParams, SoundSynth
+from driver_sim.display.audio_output import AudioOutput, AudioOutputParams
+from driver_sim.display.desk_input import DeskInputPublisher, DeskParams, InputSample
+from driver_sim.display.joystick import JoystickInput, JoystickParams
+from driver_sim.io.param_schema import ParamGroup, fields_of
+from driver_sim.nodes import convert
+from driver_sim.nodes.common import declare_group, publisher
+
+__all__ = ['AUDIO', 'DESK', 'JOYSTICK', 'SOUND', 'HumanInputPublishers', 'desk_input',
+           'joystick_input', 'sound_output']
+
+#: The speed tone and the lane buzzer (``sound.*``): builds a SoundParams.
+SOUND = ParamGroup('sound', fields_of(SoundParams), lambda v: SoundParams(**v),
+                   prefix='sound.')
+#: Where the sound goes (``audio: on|none``, ``audio_block_s``, ``audio_device``).
+AUDIO = ParamGroup('audio', fields_of(AudioOutputParams), lambda v: AudioOutputParams(**v))
+#: Desk mode (``desk.*``): builds a DeskParams.
+DESK = ParamGroup('desk', fields_of(DeskParams), lambda v: DeskParams(**v), prefix='desk.')
+#: A game wheel or joystick (``joystick.*``): builds a JoystickParams.
+JOYSTICK = ParamGroup('joystick', fields_of(JoystickParams), lambda v: JoystickParams(**v),
+                      prefix='joystick.')
+
+
+class HumanInputPublishers:
+    """Publish each InputSample as steer_cmd (source HUMAN) and pedals (any thread).
+
+    Parameters
+    ----------
+    node : Node
+        The node the publishers belong to (real-time QoS: a human drives in real time).
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self._steer = publisher(node, 'steer_cmd', 'realtime')
+        self._pedals = publisher(node, 'pedals', 'realtime')
+
+    def __call__(self, sample: InputSample) -> None:
+        steer, pedals = convert.human_input(sample,
+                                            stamp_msg=self._node.get_clock().now().to_msg())
+        self._steer.publish(steer)
+        self._pedals.publish(pedals)
+
+
+def desk_input(node: Node) -> DeskInputPublisher:
+    """Declare ``desk.*`` and build desk mode publishing on `node` (call its ``start``)."""
+    params: DeskParams = declare_group(node, DESK)
+    return DeskInputPublisher(params, HumanInputPublishers(node))
+
+
+def joystick_input(node: Node) -> JoystickInput:
+    """Declare ``joystick.*`` and build the game wheel publishing on `node` (``start``)."""
+    params: JoystickParams = declare_group(node, JOYSTICK)
+    return JoystickInput(params, HumanInputPublishers(node),
+                         on_warning=node.get_logger().warning)
+
+
+def sound_output(node: Node) -> tuple[SoundSynth, AudioOutput]:
+    """Declare ``sound.*`` and ``audio*``; the synth (feed it ``set_state``) and its output.
+
+    Call the output's ``start``: without a device it logs one warning and stays silent.
+    """
+    sound: SoundParams = declare_group(node, SOUND)
+    audio: AudioOutputParams = declare_group(node, AUDIO)
+    synth = SoundSynth(sound)
+    return synth, AudioOutput(synth, audio, on_warning=node.get_logger().warning)
