@@ -240,9 +240,11 @@ class SoundSynth:
             env *= np.clip(1.0 - i / (_GATE_RAMP_S * fs), 0.0, 1.0)
         self._buzz_phase = (self._buzz_phase + p.buzzer_hz * n / fs) % 1.0
         self._gate_phase = (self._gate_phase + p.buzzer_gate_hz * n / fs) % 1.0
-        return p.buzzer_level / self._square_peak * env * square
+        out: np.ndarray = p.buzzer_level / self._square_peak * env * square
+        return out
 
     def _square(self, cycles: np.ndarray) -> np.ndarray:
         """Band-limited square: 4/pi sum_k sin(2 pi k c) / k over odd k below Nyquist."""
         h = self._harmonics
-        return (4.0 / np.pi) * (np.sin(2.0 * np.pi * np.outer(cycles, h)) / h).sum(1)
+        out: np.ndarray = (4.0 / np.pi) * (np.sin(2.0 * np.pi * np.outer(cycles, h)) / h).sum(1)
+        return out

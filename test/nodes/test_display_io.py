@@ -1,0 +1,98 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The display node's human input and sound wiring (nodes.display_io, convert.human_input):
+desk events injected into the publisher give steer_cmd (source HUMAN) and pedals on the
+graph, read back by another participant; parameters are declared from the dataclasses."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message, serialize_message
+
+from driver_sim.display.desk_input import DeskEvent, InputSample
+from driver_sim.errors import ConfigError
+from driver_sim.io.bag import typestore
+from driver_sim.nodes import convert
+from driver_sim.nodes.common import qos_profile
+from driver_sim.nodes.display_io import desk_input, sound_output
+from driver_sim.topics import topic
+from driver_sim_msgs.msg import Pedals, SteerCommand
+
+pytestmark = pytest.mark.ros
+
+
+def _wire(msg: Any) -> Any:
+    return deserialize_message(serialize_message(msg), type(msg))
+
+
+@pytest.mark.parametrize('stale', [False, True])
+def test_human_input_gives_the_messages_the_can_bridge_sends(stale):
+    sample = InputSample(1.0, 0.25, -1.5, 0.4, 0.1, stale)
+    steer, pedals = convert.human_input(sample, stamp_msg=convert.stamp(12.5))
+    steer, pedals = _wire(steer), _wire(pedals)
+    assert steer.source == SteerCommand.SOURCE_HUMAN
+    assert (steer.steer_wheel_angle_rad, steer.steer_wheel_rate_radps, steer.stale) == \
+        (0.25, -1.5, stale)
+    assert (pedals.throttle_ratio, pedals.brake_ratio, pedals.stale) == (0.4, 0.1, stale)
+    assert convert.seconds(steer.header.stamp) == convert.seconds(pedals.header.stamp) == 12.5
+    off = typestore().deserialize_cdr(serialize_message(pedals), 'driver_sim_msgs/msg/Pedals')
+    assert off.stale == stale and off.throttle_ratio == 0.4
+
+
+def test_desk_events_reach_the_graph_as_steer_cmd_and_pedals(probe):
+    steer = probe.collect(SteerCommand, 'steer_cmd', qos_profile(topic('steer_cmd').qos,
+                                                                 'realtime'))
+    pedals = probe.collect(Pedals, 'pedals', qos_profile(topic('pedals').qos, 'realtime'))
+    node = Node('driver_display', context=probe.context, parameter_overrides=[
+        Parameter('desk.max_steer_rad', value=2.0), Parameter('desk.rate_hz', value=150.0)])
+    desk = desk_input(node)
+    try:
+        assert desk.input.params.max_steer_rad == 2.0
+        assert node.get_parameter('desk.throttle_buttons').value == 'arrow_up w mouse1'
+        assert 'rad' in node.describe_parameter('desk.max_steer_rad').description
+        desk.on_frame([DeskEvent.pointer(200.0, 800.0), DeskEvent.press('w')])
+        desk.start()
+        probe.spin_until(lambda: any(m.steer_wheel_angle_rad == pytest.approx(1.0)
+                                     for m in steer), 30.0, 'steer_cmd of the pointer')
+        probe.spin_until(lambda: any(m.throttle_ratio > 0.1 for m in pedals), 30.0,
+                         'the throttle rising')
+        desk.on_frame([DeskEvent.pointer(600.0, 800.0), DeskEvent.release('w'),
+                       DeskEvent.press('s')])
+        probe.spin_until(lambda: steer[-1].steer_wheel_angle_rad == pytest.approx(-1.0)
+                         and pedals[-1].brake_ratio > 0.1, 30.0, 'the pointer right, brake')
+    finally:
+        desk.close()
+        node.destroy_node()
+    assert all(m.source == SteerCommand.SOURCE_HUMAN for m in steer)
+    assert not any(m.stale for m in steer[:5])
+    t = [convert.seconds(m.header.stamp) for m in steer]
+    assert all(b >= a for a, b in zip(t, t[1:]))
+    assert pedals[-1].throttle_ratio < max(m.throttle_ratio for m in pedals)  # released
+
+
+def test_bad_desk_parameters_stop_the_node_with_the_name(probe):
+    node = Node('driver_display_bad', context=probe.context,
+                parameter_overrides=[Parameter('desk.rate_hz', value=50.0)])
+    try:
+        with pytest.raises(ConfigError, match="parameter 'desk.rate_hz'.*out of range"):
+            desk_input(node)
+    finally:
+        node.destroy_node()
+
+
+def test_sound_parameters_are_declared_and_audio_none_is_silent_without_warning(probe):
+    node = Node('driver_display_sound', context=probe.context, parameter_overrides=[
+        Parameter('audio', value='none'), Parameter('sound.hz_per_mps', value=8.0)])
+    try:
+        synth, out = sound_output(node)
+        assert synth.params.hz_per_mps == 8.0
+        assert node.get_parameter('sound.base_hz').value == 60.0
+        assert out.start() is False and out.active is False
+        synth.set_state(speed_mps=20.0)
+        assert math.isfinite(float(synth.render(480).sum()))
+    finally:
+        node.destroy_node()
