@@ -15,10 +15,11 @@ tone's Hz per m/s nor the buzzer's sound: the defaults below are ours.
   (no clicks when the speed changes). Below 20 Hz the tone fades out (``base_hz = 0`` is
   strictly proportional, as in the thesis, and silent at a standstill rather than DC).
 * Buzzer: a band-limited square wave (odd harmonics up to the Nyquist frequency: no
-  aliasing) at ``buzzer_hz``, gated on and off at ``buzzer_gate_hz`` (50 % duty), with
-  2 ms linear ramps at every gate edge. It starts, in its "on" half, at the first sample
-  of the first block rendered after the departure (latency: at most one block, e.g.
-  10 ms), and fades out over 2 ms at the first block after the car is back in the lane.
+  aliasing; one period in a wavetable) at ``buzzer_hz``, gated on and off at
+  ``buzzer_gate_hz`` (50 % duty), with 2 ms linear ramps at every gate edge. It starts,
+  in its "on" half, at the first sample of the first block rendered after the departure
+  (latency: at most one block, e.g. 10 ms), and fades out over 2 ms at the first block
+  after the car is back in the lane.
 
 Threads: `SoundSynth.set_state` (the display / ROS thread) and `SoundSynth.render` (the
 audio callback) share the state under a lock; render does all the work.
@@ -41,6 +42,8 @@ __all__ = ['SoundParams', 'SoundSynth', 'tone_hz']
 _FADE_BELOW_HZ = 20.0
 #: Ramp of the buzzer gate's edges (attack and release) [s]: click-free, well under 20 ms.
 _GATE_RAMP_S = 0.002
+#: Samples of the buzzer's one-period wavetable.
+_TABLE_SIZE = 4096
 #: The highest speed the vehicle reaches (the speedometer's 0-65 m/s) [m/s].
 _TOP_SPEED_MPS = 65.0
 
@@ -158,9 +161,12 @@ class SoundSynth:
         n_harm = int((p.sample_rate_hz / 2.0 - 1.0) // p.buzzer_hz)
         self._harmonics = np.arange(1, n_harm + 1, 2, dtype=np.float64)   # odd only
         self._ramp_cycles = _GATE_RAMP_S * p.buzzer_gate_hz
-        # the partial sum's Gibbs overshoot (~18 %): its peak over a period scales to 1
-        grid = np.linspace(0.0, 0.5, 4097)
-        self._square_peak = float(np.max(self._square(grid)))
+        # one period of the band-limited square, looked up with linear interpolation
+        # (the 29th harmonic spans 141 table steps: error < 1e-4); its Gibbs overshoot
+        # (~18 %) scaled out so the peak is 1
+        table = self._square(np.arange(_TABLE_SIZE) / _TABLE_SIZE)
+        table /= np.max(np.abs(table))
+        self._table = np.append(table, table[0])
         self.samples_rendered = 0
 
     def set_state(self, *, speed_mps: float | None = None,
@@ -231,7 +237,10 @@ class SoundSynth:
     def _buzzer(self, n: int, i: np.ndarray, fs: float, *, release: bool) -> np.ndarray:
         p = self.params
         carrier_cycles = self._buzz_phase + p.buzzer_hz * i / fs
-        square = self._square(carrier_cycles)
+        pos = (carrier_cycles % 1.0) * _TABLE_SIZE
+        k = pos.astype(np.intp)
+        frac = pos - k
+        square = self._table[k] * (1.0 - frac) + self._table[k + 1] * frac
         gate_cycles = self._gate_phase + p.buzzer_gate_hz * i / fs
         g = gate_cycles % 1.0
         r = self._ramp_cycles
@@ -240,7 +249,7 @@ class SoundSynth:
             env *= np.clip(1.0 - i / (_GATE_RAMP_S * fs), 0.0, 1.0)
         self._buzz_phase = (self._buzz_phase + p.buzzer_hz * n / fs) % 1.0
         self._gate_phase = (self._gate_phase + p.buzzer_gate_hz * n / fs) % 1.0
-        out: np.ndarray = p.buzzer_level / self._square_peak * env * square
+        out: np.ndarray = p.buzzer_level * env * square
         return out
 
     def _square(self, cycles: np.ndarray) -> np.ndarray:
