@@ -167,10 +167,15 @@ class SoundSynth:
         table = self._square(np.arange(_TABLE_SIZE) / _TABLE_SIZE)
         table /= np.max(np.abs(table))
         self._table = np.append(table, table[0])
-        self.samples_rendered = 0
+        self._position = 0                  # first sample of the next block to render
+
+    @property
+    def samples_rendered(self) -> int:
+        """Samples rendered so far (counting the block being rendered)."""
+        return self._position
 
     def set_state(self, *, speed_mps: float | None = None,
-                  out_of_lane: bool | None = None) -> None:
+                  out_of_lane: bool | None = None) -> int:
         """The vehicle's speed and whether it is out of the lane (any thread).
 
         Parameters
@@ -179,6 +184,12 @@ class SoundSynth:
             U [m/s] (``vehicle_state.speed_mps``); None: unchanged.
         out_of_lane : bool, optional
             ``lateral_error.lane_departure`` (|e_y| > (W - W_v)/2); None: unchanged.
+
+        Returns
+        -------
+        int
+            The stream position (sample index) from which the new state sounds: the first
+            sample of the next block rendered.
         """
         with self._lock:
             if speed_mps is not None:
@@ -188,6 +199,7 @@ class SoundSynth:
                     self._started = True
             if out_of_lane is not None:
                 self._out_of_lane = bool(out_of_lane)
+            return self._position
 
     @property
     def buzzing(self) -> bool:
@@ -213,6 +225,7 @@ class SoundSynth:
         fs = float(p.sample_rate_hz)
         with self._lock:
             f1, out = self._target_hz, self._out_of_lane
+            self._position += n
         f0 = self._hz
         i = np.arange(n, dtype=np.float64)
         # tone: f_j = f0 + (f1 - f0) (j + 1) / n reaches the target at the block's end;
@@ -231,7 +244,6 @@ class SoundSynth:
         if out or self._buzzing:
             y += self._buzzer(n, i, fs, release=not out)
         self._buzzing = out
-        self.samples_rendered += n
         return y
 
     def _buzzer(self, n: int, i: np.ndarray, fs: float, *, release: bool) -> np.ndarray:

@@ -101,6 +101,11 @@ class DeskParams:
                               f'each at least, got {self.throttle_buttons!r}, '
                               f'{self.brake_buttons!r}')
 
+    @property
+    def buttons(self) -> tuple[str, ...]:
+        """Every button name desk mode listens to (for the window's event bindings)."""
+        return (*self.throttle_buttons.split(), *self.brake_buttons.split())
+
 
 @dataclass(frozen=True, slots=True)
 class DeskEvent:
@@ -339,6 +344,19 @@ class InputSampler:
 
 class DeskInputPublisher:
     """Desk mode for the display node: a frame hook plus a sampling thread.
+
+    In a Panda3D display loop, e.g.::
+
+        events = []
+        for name in params.buttons:
+            base.accept(name, events.append, [DeskEvent.press(name)])
+            base.accept(name + '-up', events.append, [DeskEvent.release(name)])
+        ...                                        # each frame:
+        pointer = base.win.getPointer(0)
+        if pointer.getInWindow():
+            events.append(DeskEvent.pointer(pointer.getX(), base.win.getXSize()))
+        desk.on_frame(events)
+        events.clear()
 
     Parameters
     ----------

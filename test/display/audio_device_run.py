@@ -4,7 +4,7 @@
 Run in its own interpreter (SDL's audio state is global and reads SDL_AUDIODRIVER at its
 start): ``python audio_device_run.py [audio] [device]``. The drive: 20 m/s in the lane,
 out of the lane, back in the lane at 40 m/s; each change is marked at the stream position
-(samples rendered) where it took effect, waiting on the stream, not on a clock.
+where it takes effect (what set_state returns), waiting on the stream, not on a clock.
 """
 
 from __future__ import annotations
@@ -39,11 +39,9 @@ def main() -> None:
         marks = {}
         if active:
             wait_rendered(synth, int(0.6 * fs))
-            marks['out'] = synth.samples_rendered
-            synth.set_state(out_of_lane=True)
+            marks['out'] = synth.set_state(out_of_lane=True)
             wait_rendered(synth, marks['out'] + int(0.6 * fs))
-            marks['back'] = synth.samples_rendered
-            synth.set_state(speed_mps=40.0, out_of_lane=False)
+            marks['back'] = synth.set_state(speed_mps=40.0, out_of_lane=False)
             wait_rendered(synth, marks['back'] + int(0.5 * fs))
             marks['end'] = synth.samples_rendered
         diag = out.diagnostics()

@@ -177,3 +177,13 @@ def test_bad_parameters_are_refused_by_name(kwargs, match):
 def test_render_refuses_an_empty_block():
     with pytest.raises(ConfigError, match='block length'):
         SoundSynth().render(0)
+
+
+def test_set_state_returns_the_stream_position_where_the_change_sounds():
+    synth = SoundSynth(SoundParams(tone_level=0.0))
+    synth.render(1000)
+    at = synth.set_state(out_of_lane=True)
+    assert at == synth.samples_rendered == 1000
+    x = np.concatenate([np.zeros(1000), synth.render(480), synth.render(480)])
+    first = int(np.flatnonzero(np.abs(x) > 1e-9)[0])
+    assert at <= first < at + 5                    # the 2 ms ramp starts at once

@@ -240,6 +240,10 @@ def test_bad_desk_parameters_are_refused_by_name(kwargs, match):
         DeskParams(**kwargs)
 
 
+def test_the_buttons_to_bind_are_listed():
+    assert DeskParams().buttons == ('arrow_up', 'w', 'mouse1', 'arrow_down', 's', 'mouse3')
+
+
 def test_an_unknown_event_kind_is_refused():
     with pytest.raises(ConfigError, match='pointer, press or release'):
         DeskEvent('wheel')
