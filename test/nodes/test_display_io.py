@@ -96,3 +96,19 @@ def test_sound_parameters_are_declared_and_audio_none_is_silent_without_warning(
         assert math.isfinite(float(synth.render(480).sum()))
     finally:
         node.destroy_node()
+
+
+def test_the_display_parameter_groups_check_files_as_the_others_do():
+    from driver_sim.nodes.display_io import AUDIO, DESK, JOYSTICK, SOUND
+    for group in (SOUND, AUDIO, DESK, JOYSTICK):
+        for p in group.params:
+            assert p.meta.unit == '' or f'[{p.meta.unit}]' in p.description
+    assert SOUND.load({'hz_per_mps': 8.0}, source='f.yaml').hz_per_mps == 8.0
+    with pytest.raises(ConfigError, match='unknown key\\(s\\) volume; valid keys: '
+                                          'sample_rate_hz, base_hz'):
+        SOUND.load({'volume': 1.0}, source='f.yaml')
+    with pytest.raises(ConfigError, match='base_hz must be a float, got 60; write 60.0'):
+        SOUND.load({'base_hz': 60}, source='f.yaml')
+    with pytest.raises(ConfigError, match='audio must be one of on, none'):
+        AUDIO.load({'audio': 'loud'}, source='f.yaml')
+    assert DESK.load({}, source='f.yaml').rate_hz == 200.0
