@@ -55,7 +55,9 @@ setup(
     python_requires='>=3.10',
     install_requires=['numpy', 'scipy', 'pyyaml', 'rosbags', 'statsmodels', 'mcap'],
     extras_require={'can': ['python-can', 'cantools'], 'plots': ['matplotlib'],
-                    'dask': ['dask[distributed]'], 'display': ['panda3d==1.10.16']},
+                    'dask': ['dask[distributed]'],
+                    # display/: the view (Panda3D), sound output, desk mode, game wheels (SDL)
+                    'display': ['panda3d==1.10.16', 'pygame']},
     zip_safe=True,
     cmdclass={'build_py': BuildWithInterfaces},
     maintainer='driver_sim developers',
