@@ -92,11 +92,12 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
           '500 Hz real time; state_rate_hz and every driver instant accelerated',
           publishers=(_VEHICLE,), subscribers=(_MONITOR, _RECORDER)),
     Topic('steer_cmd', _MSGS + 'SteerCommand', 'stream',
-          'virtual driver: every driver instant (20 Hz); CAN bridge: every wheel frame',
+          'virtual driver: every driver instant (20 Hz); CAN bridge: every wheel frame; '
+          'driver_display (input desk|joystick): desk.rate_hz / joystick.rate_hz',
           publishers=(_DRIVER,), subscribers=(_VEHICLE, _RECORDER)),
     Topic('pedals', _MSGS + 'Pedals', 'stream',
           'virtual driver in free speed: every driver instant; CAN bridge: every pedal '
-          'frame', publishers=(_DRIVER,), subscribers=(_VEHICLE, _RECORDER)),
+          'frame; driver_display (input desk|joystick): with steer_cmd', publishers=(_DRIVER,), subscribers=(_VEHICLE, _RECORDER)),
     Topic('torque_demand', _MSGS + 'TorqueDemand', 'stream',
           'with every vehicle state, when publish_torque (human steering)',
           publishers=(_VEHICLE,), subscribers=(_RECORDER,)),
@@ -120,7 +121,8 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
           'driver instants (every driver_period_s)', recorded=False,
           publishers=(_VEHICLE,), subscribers=(_DRIVER, RUNNER_NODE)),
     Topic('step_ack', _MSGS + 'StepAck', 'ack',
-          'ready per trial; every ack_every_ticks in lock-step; recorder: bag closed',
+          'ready per trial (driver_display: its road on screen); every ack_every_ticks in '
+          'lock-step; recorder: bag closed; driver_display: aborted (Esc, window closed)',
           recorded=False),
     Topic('/clock', 'rosgraph_msgs/msg/Clock', 'default',
           'accelerated: every driver instant (vehicle_dynamics)', recorded=False),

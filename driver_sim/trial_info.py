@@ -22,10 +22,12 @@ from typing import Any
 
 from driver_sim.errors import ConfigError
 
-__all__ = ['TRIAL_DEFAULTS', 'TRIAL_EVENTS', 'TrialInfo']
+__all__ = ['TRIAL_DEFAULTS', 'TRIAL_EVENTS', 'TRIAL_OUTCOMES', 'TrialInfo']
 
 #: The events a trial has, in order.
 TRIAL_EVENTS = ('start', 'end')
+#: How a trial ended (its end event; '' on the start event and in older bags).
+TRIAL_OUTCOMES = ('', 'completed', 'aborted')
 
 #: Keys older bags hold that are no field any more: key -> the field it duplicated.
 _LEGACY = {'index': 'trial_index'}
@@ -95,6 +97,12 @@ class TrialInfo:
     vehicle, node_parameters, driver, speed_choice : dict
         Vehicle parameters; every node's parameters; the virtual driver (``file``,
         ``truth``); its speed choice (``file`` and parameters).
+    outcome : str
+        One of `TRIAL_OUTCOMES`: the end event says ``completed`` or ``aborted`` (the
+        subject pressed Esc or closed the display window); the recorder writes it into the
+        bag's metadata when it closes the bag.
+    abort_reason : str
+        Why an aborted trial was aborted (one line), '' otherwise.
     """
 
     run_id: str = ''
@@ -130,6 +138,8 @@ class TrialInfo:
     node_parameters: dict[str, Any] = field(default_factory=dict)
     driver: dict[str, Any] = field(default_factory=dict)
     speed_choice: dict[str, Any] = field(default_factory=dict)
+    outcome: str = ''
+    abort_reason: str = ''
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -141,6 +151,9 @@ class TrialInfo:
         if self.event not in TRIAL_EVENTS:
             raise ConfigError(f'trial event must be one of {", ".join(TRIAL_EVENTS)}, got '
                               f'{self.event!r}')
+        if self.outcome not in TRIAL_OUTCOMES:
+            raise ConfigError('trial outcome must be one of '
+                              f'{", ".join(map(repr, TRIAL_OUTCOMES))}, got {self.outcome!r}')
         for name in ('speed_mps', 'warmup_s', 'initial_speed_mps', 'max_duration_s',
                      'duration_s', 'time_limit_s'):
             if not getattr(self, name) >= 0.0:

@@ -1,13 +1,21 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Run an experiment session: the node graph as processes, one bag per trial."""
+"""Run an experiment session: the node graph as processes, one bag per trial.
+
+Exit status: 0 every trial completed; 2 bad arguments or session file (one line naming the
+key; also ``display: window`` where no window can be opened), a node failing; 3 the subject
+aborted the session (Esc or the display window closed: the bags so far are kept, the
+aborted trial's marked ``aborted``); 130 interrupted (Ctrl-C).
+"""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 from driver_sim.analysis.trial_summary import trial_summary
 from driver_sim.cli.common import emit
+from driver_sim.errors import DriverSimError
 from driver_sim.experiment.session import STEERING_SOURCES, load_session
 from driver_sim.io.bag import STORAGES
 from driver_sim.io.params_file import params_for, vehicle_from_mapping
@@ -38,11 +46,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "time, naming the node that does not answer (default: the session's "
                         'stall_timeout_s, 30 s)')
     r.add_argument('--json', action='store_true', help='one JSON line at the end')
+    r.epilog = ('exit status: 0 every trial completed; 2 bad arguments or session (e.g. '
+                'display: window with no display); 3 aborted by the subject (Esc or window '
+                'closed; bags kept, the trial marked aborted); 130 interrupted')
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the session and print a summary per trial."""
-    from driver_sim.experiment.runner import ExperimentRunner
+    from driver_sim.experiment.runner import EXIT_ABORTED, ExperimentRunner
 
     session = load_session(args.session)
     changes = {k: v for k, v in (('clock_mode', args.clock), ('steering', args.steering),
@@ -58,19 +69,48 @@ def run(args: argparse.Namespace) -> int:
     outcomes = runner.run()
     vehicle = vehicle_from_mapping(params_for(session.vehicle), source=session.vehicle)
     rows = []
+    lines = []
     for o in outcomes:
-        summary = trial_summary(load_trial(o.bag_path), vehicle_width_m=vehicle.vehicle_width_m)
-        rows.append({'trial': o.trial.index, 'track': o.trial.track,
-                     'speed_mps': o.trial.speed_mps, 'width_m': o.trial.width_m,
-                     'bag': str(o.bag_path), 'wall_time_s': o.wall_time_s, **summary})
-    lines = [f"track {r['track']:2d} at {r['mean_speed_mps']:4.1f} m/s"
-             f"{'' if r['speed_mps'] else ' (free)'}, {r['width_m']:.1f} m: "
-             f"RMS steer {r['rms_steer_deg']:5.2f} deg, p95 |e| {r['p95_lateral_error_m']:.3f} m, "
-             f"buzzer {r['buzzer_time_s']:5.1f} s  ({r['wall_time_s']:.1f} s wall) -> {r['bag']}"
-             for r in rows]
+        try:
+            summary = trial_summary(load_trial(o.bag_path),
+                                    vehicle_width_m=vehicle.vehicle_width_m)
+        except DriverSimError as err:    # an aborted trial's bag may hold too little
+            if o.outcome != 'aborted':
+                raise
+            summary = {'summary_error': str(err)}
+        row = {'trial': o.trial.index, 'track': o.trial.track,
+               'speed_mps': o.trial.speed_mps, 'width_m': o.trial.width_m,
+               'bag': str(o.bag_path), 'wall_time_s': o.wall_time_s, 'outcome': o.outcome,
+               'abort_reason': o.abort_reason, 'display': o.display, **summary}
+        rows.append(row)
+        lines.append(_trial_line(row))
     total = sum(o.wall_time_s for o in outcomes)
+    aborted = runner.aborted is not None
     lines.append(f'{len(rows)} trials in {total:.1f} s wall; bags under '
-                 f'{Path(args.out) / session.name}')
-    emit({'session': session.name, 'trials': rows, 'wall_time_s': total},
-         as_json=args.json, text='\n'.join(lines))
-    return 0
+                 f'{Path(args.out) / session.name}'
+                 + (f'; SESSION ABORTED by the subject (exit {EXIT_ABORTED})' if aborted
+                    else ''))
+    emit({'session': session.name, 'trials': rows, 'wall_time_s': total,
+          'aborted': aborted}, as_json=args.json, text='\n'.join(lines))
+    return EXIT_ABORTED if aborted else 0
+
+
+def _trial_line(r: dict[str, Any]) -> str:
+    """One trial of the printed summary (with the display's rate and delay, if any)."""
+    head = f"track {r['track']:2d}"
+    if 'mean_speed_mps' in r:
+        text = (f"{head} at {r['mean_speed_mps']:4.1f} m/s"
+                f"{'' if r['speed_mps'] else ' (free)'}, {r['width_m']:.1f} m: "
+                f"RMS steer {r['rms_steer_deg']:5.2f} deg, p95 |e| "
+                f"{r['p95_lateral_error_m']:.3f} m, buzzer {r['buzzer_time_s']:5.1f} s")
+    else:
+        text = f"{head}: no summary ({r.get('summary_error', '')})"
+    text += f"  ({r['wall_time_s']:.1f} s wall) -> {r['bag']}"
+    if r['outcome'] == 'aborted':
+        text += f"  ABORTED: {r['abort_reason']}"
+    d = r.get('display') or {}
+    if d:
+        warn = 'WARNING ' if int(d.get('level', 0)) else ''
+        text += (f"\n    display: {warn}{d.get('message', '')}; state age p95 "
+                 f"{float(d.get('state_age_p95_ms', 'nan')):.1f} ms")
+    return text

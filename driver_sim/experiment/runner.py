@@ -29,6 +29,12 @@ import yaml
 
 from driver_sim.errors import DriverSimError, ExperimentError
 from driver_sim.experiment.can_session import can_node_parameters, can_processes
+from driver_sim.experiment.display_session import (
+    DISPLAY_NODE,
+    display_node_parameters,
+    display_process,
+    preflight,
+)
 from driver_sim.experiment.domains import check_domain_id, claim_domain
 from driver_sim.experiment.processes import ProcessGroup, isolated_env, use_localhost_dds
 from driver_sim.experiment.session import Session, Trial, check_stall_timeout
@@ -38,18 +44,42 @@ from driver_sim.provenance import git_revision
 from driver_sim.topics import MATCHING_NODES, RUNNER_NODE
 from driver_sim.trial_info import TrialInfo
 
-__all__ = ['ExperimentRunner', 'TrialOutcome']
+__all__ = ['EXIT_ABORTED', 'ExperimentRunner', 'TrialOutcome']
+
+#: ``driver-sim experiment run`` exit status when the subject aborted the session (Esc or
+#: the display window closed): the aborted trial's bag is kept, marked aborted.
+EXIT_ABORTED = 3
 
 _SESSION_GAP_S = 1.0
 
 
 @dataclass(frozen=True)
 class TrialOutcome:
-    """Where a trial's bag is and how long it took."""
+    """Where a trial's bag is, how long it took, how it ended.
+
+    Attributes
+    ----------
+    trial : Trial
+        The trial.
+    bag_path : Path
+        Its bag (kept also when aborted).
+    wall_time_s : float
+        From its start event to its bag closed [s].
+    outcome : str
+        ``completed`` or ``aborted`` (the subject pressed Esc or closed the window).
+    abort_reason : str
+        One line, '' unless aborted.
+    display : dict
+        driver_display's last /diagnostics of the trial (``level``, ``message``, ``rate_hz``,
+        ``state_age_p95_ms``, ...), empty without a display.
+    """
 
     trial: Trial
     bag_path: Path
     wall_time_s: float
+    outcome: str = 'completed'
+    abort_reason: str = ''
+    display: dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
 class ExperimentRunner:
@@ -89,6 +119,10 @@ class ExperimentRunner:
         self.accelerated = session.clock_mode == 'accelerated'
         self.processes: ProcessGroup | None = None
         self.cpu_seconds: dict[str, float] = {}
+        #: The aborted trial's outcome once the subject aborted the session (else None).
+        self.aborted: TrialOutcome | None = None
+        #: The nodes seen publishing steer_cmd in a human trial (one human input).
+        self.steer_publishers: list[str] = []
         period = DRIVER['sample_period_s'].default     # the driver's T; DriverParams' default
         self.period_s = float(params_for(session.driver).get('sample_period_s', period)) \
             if session.steering == 'virtual' else period
@@ -99,8 +133,10 @@ class ExperimentRunner:
         s, acc = self.session, self.accelerated
         steps = int(round(self.period_s * s.rate_hz))
         mode = s.clock_mode
+        human = s.steering == 'human'
+        shown = display_node_parameters(s.display) if human else {}
         ready = ['lateral_error_monitor', 'recorder'] + (
-            ['virtual_driver'] if s.steering == 'virtual' else [])
+            ['virtual_driver'] if s.steering == 'virtual' else []) + list(shown)
         nodes: dict[str, dict[str, Any]] = {
             'road_server': {'publish_on_start': False},
             'vehicle_dynamics': {
@@ -108,7 +144,7 @@ class ExperimentRunner:
                 'driver_period_s': self.period_s, 'steer_source': s.steering,
                 'auto_start': False, 'lockstep_ready_nodes': ','.join(ready),
                 'lockstep_step_nodes': 'lateral_error_monitor,recorder' if acc else '',
-                'publish_torque': s.steering == 'human',
+                'publish_torque': human and s.display.runs_can,
                 'await_pedals': bool(s.speed_choice) and acc,
                 'state_every_ticks': self.state_every_ticks(), 'pose_rate_hz': 10.0 if acc
                 else 50.0},
@@ -119,8 +155,9 @@ class ExperimentRunner:
         }
         if s.steering == 'virtual':
             nodes['virtual_driver'] = {'clock_mode': mode}
-        if s.steering == 'human':     # CAN hook: the wheel's nodes (experiment.can_session)
+        if human and s.display.runs_can:   # CAN hook: the wheel's nodes (can_session)
             nodes.update(can_node_parameters(s.can))
+        nodes.update(shown)           # display hook: the subject's view (display_session)
         graph = ','.join([*nodes, RUNNER_NODE]) if acc else ''
         for name, params in nodes.items():
             params['use_sim_time'] = acc
@@ -147,9 +184,10 @@ class ExperimentRunner:
             files[node].write_text(yaml.safe_dump({node: {'ros__parameters': params}}))
         return files
 
-    def trial_info(self, trial: Trial, t0_s: float) -> TrialInfo:
+    def trial_info(self, trial: Trial, t0_s: float, *, outcome: str = '',
+                   abort_reason: str = '') -> TrialInfo:
         """Everything worth knowing about a trial: its trial events carry it, its bag
-        records it."""
+        records it (`outcome`: the end event's ``completed`` or ``aborted``)."""
         s = self.session
         driver = ({'file': s.driver, 'truth': params_for(s.driver, 'virtual_driver')}
                   if s.steering == 'virtual' else {})
@@ -167,11 +205,14 @@ class ExperimentRunner:
             description=s.description, steering=s.steering, clock_mode=s.clock_mode,
             session_file=s.source, vehicle_file=s.vehicle, git_revision=git_revision(),
             vehicle=params_for(s.vehicle), node_parameters=self.node_parameters(),
-            driver=driver, speed_choice=speed_choice)
+            driver=driver, speed_choice=speed_choice, outcome=outcome,
+            abort_reason=abort_reason)
 
     # -- running ----------------------------------------------------------------------
     def run(self) -> list[TrialOutcome]:
         """Run every trial; returns where the bags are. Raises ExperimentError on failure."""
+        if self.session.steering == 'human':
+            preflight(self.session.display)     # display: window with no window: refused
         claim = claim_domain(self.domain_id)    # refuses a domain another run holds
         self.domain_id = claim.domain_id
         try:
@@ -208,6 +249,12 @@ class ExperimentRunner:
             t0 = _SESSION_GAP_S
             for trial in self.session.trials:
                 outcomes.append(self._run_trial(node, group, trial, t0))
+                if outcomes[-1].outcome == 'aborted' or node.aborted:
+                    self.aborted = outcomes[-1]        # (or just after a completed trial)
+                    self._say(f'session aborted in trial {trial.index}: '
+                              f'{node.abort_reason}; bags kept, the trial marked '
+                              f'{outcomes[-1].outcome}; stopping every node')
+                    break
                 t0 += trial.time_limit_s + _SESSION_GAP_S
             interrupts.check()     # a signal after the last spin still interrupts the run
         except DriverSimError as err:
@@ -227,8 +274,10 @@ class ExperimentRunner:
     def _start_nodes(self, group: ProcessGroup, files: dict[str, Path]) -> None:
         s = self.session
         files = dict(files)
+        human = s.steering == 'human'
         can_starts = (can_processes(s.can, files, vehicle=s.vehicle, driver=s.driver)
-                      if s.steering == 'human' else [])      # CAN hook: takes its files
+                      if human and s.display.runs_can else [])   # CAN hook: takes its files
+        can_starts += display_process(s.display, files)           # display hook: its file
         for name, path in files.items():
             extra: list[str] = []
             if name in ('vehicle_dynamics', 'virtual_driver', 'lateral_error_monitor'):
@@ -250,9 +299,14 @@ class ExperimentRunner:
         self._say(f'trial {trial.index} (track {trial.track}): {trial.speed_mps:g} m/s, '
                   f'width {trial.width_m:g} m, road seed {trial.road.seed}')
         started = time.monotonic()
+        checked = False
         while not node.done:       # the vehicle ends the trial (time limit or end of road)
             group.check()
             node.spin(0.05)
+            if node.aborted:       # the subject pressed Esc or closed the window
+                return self._abort_trial(node, group, trial, t0_s, wall0)
+            if node.started and self.session.steering == 'human' and not checked:
+                checked = self._check_one_human_input(node)
             if not node.started and time.monotonic() - started > 120.0:
                 raise ExperimentError(
                     f'trial {trial.index} did not start within 120 s; vehicle_dynamics '
@@ -268,12 +322,40 @@ class ExperimentRunner:
                           'the recorder to write the last tick (stall_timeout_s)')
         else:
             node.spin(0.5)   # let the last real-time messages arrive
-        node.publish_trial('end', info)
+        node.publish_trial('end', dataclasses.replace(info, outcome='completed'))
         node.wait_for(lambda: node.closed, group, stall,
                       'the recorder to close the bag (stall_timeout_s)')
         wall = time.monotonic() - wall0
-        self._say(f'trial {trial.index} done in {wall:.1f} s wall')
-        return TrialOutcome(trial, self._find_bag(trial), wall)
+        display = node.display_status()
+        self._say(f'trial {trial.index} done in {wall:.1f} s wall'
+                  + (f'; display {display["message"]}' if display else ''))
+        return TrialOutcome(trial, self._find_bag(trial), wall, display=display)
+
+    def _check_one_human_input(self, node: Any) -> bool:
+        """Exactly one node publishes the human's steer_cmd (the vehicle takes any HUMAN
+        source): the CAN bridge for ``input: can``, driver_display for desk/joystick."""
+        pubs = node.steer_publishers()
+        want = DISPLAY_NODE if not self.session.display.runs_can else None
+        if len(pubs) > 1 or (want is not None and pubs and pubs != [want]):
+            raise ExperimentError(f'more than one human input publishes steer_cmd: '
+                                  f'{", ".join(pubs)}; input is {self.session.display.input}')
+        if pubs:
+            self._say(f'human input ({self.session.display.input}): {pubs[0]}')
+            self.steer_publishers = pubs
+        return bool(pubs)
+
+    def _abort_trial(self, node: Any, group: ProcessGroup, trial: Trial, t0_s: float,
+                     wall0: float) -> TrialOutcome:
+        """End `trial` as aborted: its end event says so, the recorder closes its bag."""
+        why = node.abort_reason
+        info = self.trial_info(trial, t0_s, outcome='aborted', abort_reason=why)
+        node.publish_trial('end', info)      # the vehicle stops, the recorder closes the bag
+        node.wait_for(lambda: node.closed, group, self.stall_timeout_s,
+                      'the recorder to close the aborted trial\'s bag (stall_timeout_s)')
+        wall = time.monotonic() - wall0
+        self._say(f'trial {trial.index} aborted after {wall:.1f} s wall: {why}')
+        return TrialOutcome(trial, self._find_bag(trial), wall, outcome='aborted',
+                            abort_reason=why, display=node.display_status())
 
     def _stall_message(self, node: Any, trial: Trial) -> str:
         """Why trial `trial` stalled: the nodes the lock-step waits for, or the vehicle."""

@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.node import Node
 
+from driver_sim.display.session_io import ABORT_REASONS
 from driver_sim.errors import ExperimentError
 from driver_sim.experiment.processes import ProcessGroup
 from driver_sim.nodes import convert
@@ -37,6 +39,10 @@ class RunnerNode(Node):
         subscription(self, 'step_ack', self._on_ack, mode)
         subscription(self, '/diagnostics', self._on_diagnostics, mode)
         self._vehicle_diag: tuple[float, str, dict[str, str]] | None = None
+        self._display_diag: dict[str, Any] = {}
+        #: Set (for good) when driver_display reports the subject aborted the session.
+        self.aborted = False
+        self.abort_reason = ''
         self.reset(-1)
 
     def reset(self, trial_index: int) -> None:
@@ -78,6 +84,18 @@ class RunnerNode(Node):
             if status.name == 'vehicle_dynamics':
                 self._vehicle_diag = (time.monotonic(), status.message,
                                       {kv.key: kv.value for kv in status.values})
+            elif status.name == 'driver_display':
+                level = status.level if isinstance(status.level, int) else ord(status.level)
+                self._display_diag = {'level': int(level), 'message': status.message,
+                                      **{kv.key: kv.value for kv in status.values}}
+
+    def display_status(self) -> dict[str, Any]:
+        """driver_display's latest /diagnostics (``level`` 1: below 50 Hz), {} if none."""
+        return dict(self._display_diag)
+
+    def steer_publishers(self) -> list[str]:
+        """The nodes publishing ``steer_cmd`` now (one human input: exactly one)."""
+        return sorted(i.node_name for i in self.get_publishers_info_by_topic('steer_cmd'))
 
     def vehicle_status(self) -> str:
         """vehicle_dynamics' latest /diagnostics message, with its age."""
@@ -103,6 +121,11 @@ class RunnerNode(Node):
         return convert.seconds(self.last_state.header.stamp) - self._first_stamp_s
 
     def _on_ack(self, msg: StepAck) -> None:
+        if msg.node_name == 'driver_display' and msg.status == 'aborted':
+            self.aborted = True
+            why = ABORT_REASONS.get(msg.header.frame_id, 'the display aborted the session')
+            self.abort_reason = f'{why} (trial {msg.trial_index})'
+            return
         if msg.node_name != 'recorder' or msg.trial_index != self.trial_index:
             return
         if msg.status == 'step':

@@ -15,6 +15,9 @@ A session file (``params/experiments/*.yaml``)::
     trials:
       - {track: 1, speed_mps: 20.0, width_m: 2.5, road: {seed: 1001}}
     can: {interface: socketcan, channel: can0}   # steering: human; experiment.can_session
+    display: window            # steering: human: window | offscreen | none (display_session)
+    input: can                 # can | desk | joystick: who publishes the human's steer_cmd
+    audio: on                  # on | none: speed tone and lane buzzer
     stall_timeout_s: 30.0      # fail the run if simulated time stops advancing this long
 
 ``speed_mps: 0`` is free speed choice (pedals); such a trial ends at the end of the road.
@@ -34,6 +37,7 @@ import yaml
 
 from driver_sim.errors import ConfigError
 from driver_sim.experiment.can_session import CanSection, can_section
+from driver_sim.experiment.display_session import DISPLAY_KEYS, DisplaySection, display_section
 from driver_sim.io.road_spec import RoadSpec
 from driver_sim.trial_info import TRIAL_DEFAULTS
 
@@ -43,7 +47,7 @@ __all__ = ['DEFAULT_STALL_TIMEOUT_S', 'STEERING_SOURCES', 'Session', 'Trial',
 STEERING_SOURCES = ('human', 'virtual')
 _SESSION_KEYS = ('session', 'description', 'subject', 'steering', 'clock_mode', 'driver',
                  'vehicle', 'warmup_s', 'road', 'trials', 'initial_speed_mps', 'rate_hz',
-                 'state_rate_hz', 'can', 'speed_choice', 'stall_timeout_s')
+                 'state_rate_hz', 'can', 'speed_choice', 'stall_timeout_s', *DISPLAY_KEYS)
 #: Wall time a trial's simulated time may stand still before the run fails [s].
 DEFAULT_STALL_TIMEOUT_S = 30.0
 _TRIAL_KEYS = ('track', 'speed_mps', 'width_m', 'road', 'warmup_s', 'initial_speed_mps',
@@ -136,6 +140,9 @@ class Session:
         Anything else worth recording.
     can : CanSection
         How the human's wheel is reached (``can:``, see experiment.can_session).
+    display : DisplaySection
+        What the human sees, hears and drives with (``display``, ``input``, ``audio``,
+        ``display_params``; see experiment.display_session).
     stall_timeout_s : float
         The run fails when a trial's simulated time stops advancing (or its bag is not
         closed) for this long [s of wall time], naming the node(s) that did not answer.
@@ -155,6 +162,7 @@ class Session:
     source: str = ''
     extra: dict[str, Any] = field(default_factory=dict)
     can: CanSection = field(default_factory=CanSection)
+    display: DisplaySection = field(default_factory=DisplaySection)
     stall_timeout_s: float = DEFAULT_STALL_TIMEOUT_S
 
     def __post_init__(self) -> None:
@@ -360,6 +368,9 @@ def load_session(path: str | Path) -> Session:
         state_rate_hz=_number(doc.get('state_rate_hz', 100.0), f'{p}: state_rate_hz',
                               low_open=True),
         source=str(p), can=can_section(doc.get('can'), source=str(p), base=p.parent),
+        display=display_section(doc, source=str(p), steering=str(doc.get('steering',
+                                                                          'virtual')),
+                                resolve=lambda path: _resolve(path, p.parent)),
         stall_timeout_s=check_stall_timeout(
             doc.get('stall_timeout_s', DEFAULT_STALL_TIMEOUT_S), f'{p}: stall_timeout_s'))
 

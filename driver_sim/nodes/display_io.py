@@ -11,18 +11,22 @@ bridge does for the wheel: the vehicle's arbitration takes whichever human sourc
 
 from __future__ import annotations
 
+from typing import Any
+
 from rclpy.node import Node
 
 from driver_sim.display.audio import SoundParams, SoundSynth
 from driver_sim.display.audio_output import AudioOutput, AudioOutputParams
 from driver_sim.display.desk_input import DeskInputPublisher, DeskParams, InputSample
 from driver_sim.display.joystick import JoystickInput, JoystickParams
+from driver_sim.display.session_io import DisplaySession, InputParams
+from driver_sim.display.view import DriverView
 from driver_sim.io.param_schema import ParamGroup, fields_of
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import declare_group, publisher
 
-__all__ = ['AUDIO', 'DESK', 'JOYSTICK', 'SOUND', 'HumanInputPublishers', 'desk_input',
-           'joystick_input', 'sound_output']
+__all__ = ['AUDIO', 'DESK', 'INPUT', 'JOYSTICK', 'SOUND', 'HumanInputPublishers',
+           'desk_input', 'display_session', 'joystick_input', 'sound_output']
 
 #: The speed tone and the lane buzzer (``sound.*``): builds a SoundParams.
 SOUND = ParamGroup('sound', fields_of(SoundParams), lambda v: SoundParams(**v),
@@ -34,6 +38,9 @@ DESK = ParamGroup('desk', fields_of(DeskParams), lambda v: DeskParams(**v), pref
 #: A game wheel or joystick (``joystick.*``): builds a JoystickParams.
 JOYSTICK = ParamGroup('joystick', fields_of(JoystickParams), lambda v: JoystickParams(**v),
                       prefix='joystick.')
+
+#: Which human input the display runs (``input: can|desk|joystick``, ``desk_script``).
+INPUT = ParamGroup('input', fields_of(InputParams), lambda v: InputParams(**v))
 
 
 class HumanInputPublishers:
@@ -79,3 +86,39 @@ def sound_output(node: Node) -> tuple[SoundSynth, AudioOutput]:
     audio: AudioOutputParams = declare_group(node, AUDIO)
     synth = SoundSynth(sound)
     return synth, AudioOutput(synth, audio, on_warning=node.get_logger().warning)
+
+
+def display_session(node: Node, view: DriverView, engine: Any) -> tuple[DisplaySession,
+                                                                         list[Any]]:
+    """Declare ``input``, ``desk_script``, ``sound.*``, ``audio*`` (and ``desk.*`` or
+    ``joystick.*`` for that input); start sound and input; the session logic and what to
+    close on the way out.
+
+    ``input: can`` publishes no ``steer_cmd`` (the CAN bridge does); ``desk`` takes the
+    window's events, or a `desk_script`'s; every input watches Esc and the close button.
+    """
+    from driver_sim.display.desk_script import load_desk_script
+    from driver_sim.display.window_events import WindowEvents
+
+    inp: InputParams = declare_group(node, INPUT)
+    synth, out = sound_output(node)
+    closers: list[Any] = [out]
+    desk = None
+    buttons: tuple[str, ...] = ()
+    if inp.input == 'desk':
+        desk = desk_input(node)
+        buttons = desk.input.params.buttons
+        closers.append(desk)
+    elif inp.input == 'joystick':
+        closers.append(joystick_input(node))
+    events: Any = None
+    if inp.desk_script:
+        events = load_desk_script(inp.desk_script,
+                                  max_steer_rad=desk.input.params.max_steer_rad if desk
+                                  else 1.0, width_px=view.params.width_px)
+    elif engine is not None:
+        events = WindowEvents(engine, buttons)
+    for c in closers:
+        c.start()
+    return DisplaySession(view, synth=synth if out.params.audio != 'none' else None,
+                          desk=desk, events=events), closers

@@ -2,19 +2,25 @@
 """Driver display: the subject's first-person view (thesis sections 2.1.2, 2.1.3, 2.1.5).
 
 Topics (relative): sub ``road``, ``trial`` (latched), ``vehicle_state`` (the stream's QoS
-with a history of 1: only the newest matters); pub ``frame_timing`` (FrameTiming, every
-presented frame), ``/diagnostics`` (1 Hz: rate, state age, a warning below 50 Hz).
-Parameters: the fields of `driver_sim.display.params.DisplayParams` (``display``:
-window | offscreen | none, ``width_px``, ``hfov_rad``, ``frame_rate_hz``, ...).
+with a history of 1: only the newest matters), ``lateral_error`` (the buzzer); pub
+``frame_timing`` (FrameTiming, every presented frame), ``step_ack`` (``ready`` once a trial's
+road is on screen; ``aborted`` on Esc or the window's close button), ``steer_cmd`` and
+``pedals`` (``input: desk|joystick``), ``/diagnostics`` (1 Hz: rate, state age, a warning
+below 50 Hz). Parameters: the fields of `driver_sim.display.params.DisplayParams`
+(``display``: window | offscreen | none, ``width_px``, ``hfov_rad``, ``frame_rate_hz``, ...),
+``input`` and ``desk_script`` (`display.session_io.InputParams`), ``sound.*``, ``audio*``,
+``desk.*``, ``joystick.*`` (`nodes.display_io`).
 
 The node drives its own loop: it serves the callbacks until the next frame is due, then
-draws it (`driver_sim.display.view.DriverView`). Sound and desk/joystick input hook in
-through `DriverDisplayNode.frame_hooks` (called after each frame with the node and the
-frame's record) and `DriverDisplayNode.engine` (the window, for its input events).
+draws it (`driver_sim.display.view.DriverView`) and hands the frame to the session logic
+(`driver_sim.display.session_io.DisplaySession`: readiness, sound, desk input, abort).
+More per-frame work hooks in through `DriverDisplayNode.frame_hooks`. After an abort the
+node stops drawing and waits to be stopped by the runner (standalone: it exits).
 """
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from typing import Any
@@ -25,7 +31,9 @@ from rclpy.node import Node
 from driver_sim.display.params import DisplayParams
 from driver_sim.display.view import DriverView, FrameRecord
 from driver_sim.io.param_schema import ParamGroup, fields_of
+from driver_sim.display.session_io import ABORT_REASONS
 from driver_sim.nodes import convert
+from driver_sim.nodes.display_io import display_session
 from driver_sim.nodes.common import (
     Diagnostics,
     declare_clock_mode,
@@ -59,11 +67,16 @@ class DriverDisplayNode(Node):
         self._trials: dict[int, int | None] = {}          # trial -> road seed
         self._road: Road | None = None
         self._pub = publisher(self, 'frame_timing', mode)
+        self._ack = publisher(self, 'step_ack', mode)
+        self.session, self._closers = display_session(self, self.view, self.engine)
         subscription(self, 'road', self._on_road, mode)
         subscription(self, 'trial', self._on_trial, mode)
         subscription(self, 'vehicle_state', self._on_state, mode, newest_only=True)
+        subscription(self, 'lateral_error', lambda m: self.session.on_lane_departure(
+            bool(m.lane_departure)), mode, newest_only=True)
         self.period_s = 1.0 / self.params.frame_rate_hz
         self._next = time.monotonic()
+        self.aborted: str | None = None
         Diagnostics(self, 'driver_display', self.view.stats.summary)
 
     def _now(self) -> float:
@@ -85,6 +98,8 @@ class DriverDisplayNode(Node):
 
     def _on_trial(self, msg: TrialEvent) -> None:
         info = convert.trial_from_msg(msg)
+        if info.event == 'start':
+            self.session.on_start(info.trial_index)
         if info.event == 'start' and self._trials.get(info.trial_index) != info.road_seed:
             self._trials[info.trial_index] = info.road_seed
             if self._road is not None and self._road.trial_index == info.trial_index:
@@ -96,6 +111,9 @@ class DriverDisplayNode(Node):
 
     def spin_frame(self, executor: Any, _nodes: list[Node]) -> None:
         """One turn of the loop: callbacks until the frame is due, then the frame."""
+        if self.aborted is not None:      # drawing stopped: wait for the runner to stop us
+            executor.spin_once(timeout_sec=0.1)
+            return
         now = time.monotonic()
         while now < self._next:
             executor.spin_once(timeout_sec=min(self._next - now, 0.1))
@@ -104,15 +122,38 @@ class DriverDisplayNode(Node):
         record = self.view.frame(self._now())
         if self.engine is not None:
             self._pub.publish(convert.frame_timing(record))
+        up = self.session.on_frame(record, self._now())
+        if up is not None:                # its road is on screen: the trial may start
+            self._send('ready', up)
         for hook in self.frame_hooks:
             hook(self, record)
-        if self.engine is not None and self.engine.closed():
-            raise KeyboardInterrupt       # the window was closed: stop like Ctrl-C
+        if self.session.abort is not None:
+            self._abort(self.session.abort)
+
+    def _send(self, status: str, trial_index: int, why: str = '') -> None:
+        msg = convert.ack(node_name=self.get_name(), trial_index=trial_index, tick=0,
+                          status=status, t_s=self._now())
+        msg.header.frame_id = why         # aborted: 'escape' or 'close' (ABORT_REASONS)
+        self._ack.publish(msg)
+
+    def _abort(self, why: str) -> None:
+        """Esc or the close button: tell the runner (StepAck ``aborted``), stop drawing,
+        sound and input; standalone (no runner), exit."""
+        self.aborted = why
+        self._send('aborted', self.session.current, why)
+        self.get_logger().warning(f'{ABORT_REASONS[why]}: aborting trial '
+                                  f'{self.session.current}')
+        self.close()
+        if not os.environ.get('DRIVER_SIM_PARENT_PID'):
+            raise KeyboardInterrupt       # standalone: stop like Ctrl-C
 
     def close(self) -> None:
-        """Close the window (ShowBase)."""
+        """Stop input and sound, close the window (ShowBase); idempotent."""
+        for c in self._closers:
+            c.close()
         if self.engine is not None:
             self.engine.close()
+            self.engine = self.view.engine = None
 
 
 def main(args: list[str] | None = None) -> None:

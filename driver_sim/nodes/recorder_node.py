@@ -92,8 +92,9 @@ class RecorderNode(Node):
             self._rec.write('trial', serialize_message(msg))
         elif info.event == 'end' and self._rec.bag is not None:
             self._rec.write('trial', serialize_message(msg))
-            path = self._rec.close()
-            self.get_logger().info(f'closed {path}')
+            path = self._rec.close(info)
+            self.get_logger().info(f'closed {path}' + (f' (trial {info.outcome})'
+                                                        if info.outcome else ''))
             self._send('closed', info.trial_index, 0)
 
     def _writer(self, topic: str):  # noqa: ANN202

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import re
 import struct
 from pathlib import Path
@@ -115,11 +117,19 @@ class TrialRecorder:
             self.bag.flush()
             self._flushed_ns = dict(self.last_ns)
 
-    def close(self) -> Path | None:
-        """Finish the open bag, if any; returns its path."""
+    def close(self, end: TrialInfo | None = None) -> Path | None:
+        """Finish the open bag, if any; returns its path.
+
+        `end`: the trial's end event; its ``outcome`` and ``abort_reason`` go into the bag's
+        trial metadata (``aborted`` when the subject ended the session).
+        """
         if self.bag is None:
             return None
         bag, self.bag = self.bag, None
+        if end is not None and end.outcome:
+            self.trial = dataclasses.replace(self.trial, outcome=end.outcome,
+                                             abort_reason=end.abort_reason)
+            bag.set_custom_data(TRIAL_METADATA_KEY, self.trial.to_json())
         bag.close()
         self.bags_closed.append(bag.path)
         return bag.path

@@ -4,6 +4,7 @@
 string STATUS_READY = ready            # prepared for trial_index (road received, bag open)
 string STATUS_STEP = step              # processed everything up to tick
 string STATUS_CLOSED = closed          # the trial's bag is closed (recorder)
+string STATUS_ABORTED = aborted        # the subject ended the session (driver_display: Esc, window closed)
 
 std_msgs/Header header
 string node_name

@@ -9,6 +9,8 @@ description: virtual driver's hands on an emulated CAN wheel, real time, one sho
 subject: virtual-typical-hands
 steering: human
 clock_mode: realtime
+display: none              # nobody watches: no driver_display (input: can, the CAN path)
+audio: none
 driver: params/drivers/typical.yaml
 vehicle: params/vehicle.yaml
 warmup_s: 2.0

@@ -40,7 +40,7 @@ LAYERS: dict[str, frozenset[str]] = {
     'offline': frozenset({'analysis', 'core', 'identification', 'io', 'plotting',
                           'provenance'}),
     'nodes': frozenset({'can', 'core', 'display', 'io', 'sim'}),
-    'experiment': frozenset({'can', 'core', 'io', 'nodes', 'provenance'}),
+    'experiment': frozenset({'can', 'core', 'display', 'io', 'nodes', 'provenance'}),
     'cli': frozenset({'analysis', 'can', 'core', 'experiment', 'identification', 'io',
                       'offline', 'plotting', 'provenance', 'sim'}),
     'plotting': frozenset({'core'}),

@@ -39,8 +39,8 @@ WIRING: dict[str, tuple[str, set[str], set[str]]] = {
                    {'torque_demand'}),
     'wheel_emulator': ('realtime', {'/diagnostics'}, {'hand_target', 'pedal_target'}),
     'experiment_runner': ('accelerated', {'trial'}, {'vehicle_state_sampled', 'step_ack'}),
-    'driver_display': ('realtime', {'frame_timing', '/diagnostics'},
-                       {'road', 'trial', 'vehicle_state'}),
+    'driver_display': ('realtime', {'frame_timing', 'step_ack', '/diagnostics'},
+                       {'road', 'trial', 'vehicle_state', 'lateral_error'}),
 }
 
 
