@@ -95,7 +95,8 @@ class RunnerNode(Node):
 
     def steer_publishers(self) -> list[str]:
         """The nodes publishing ``steer_cmd`` now (one human input: exactly one)."""
-        return sorted(i.node_name for i in self.get_publishers_info_by_topic('steer_cmd'))
+        return sorted(i.node_name for i in self.get_publishers_info_by_topic(
+            self.resolve_topic_name('steer_cmd')))
 
     def vehicle_status(self) -> str:
         """vehicle_dynamics' latest /diagnostics message, with its age."""

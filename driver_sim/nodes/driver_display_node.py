@@ -77,7 +77,12 @@ class DriverDisplayNode(Node):
         self.period_s = 1.0 / self.params.frame_rate_hz
         self._next = time.monotonic()
         self.aborted: str | None = None
-        Diagnostics(self, 'driver_display', self.view.stats.summary)
+        Diagnostics(self, 'driver_display', self._diagnostics)
+
+    def _diagnostics(self) -> tuple[int, str, dict[str, Any]]:
+        level, text, values = self.view.stats.summary()
+        extra = {k: v for c in self._closers for k, v in c.diagnostics().items()}
+        return level, text, {**values, **extra, 'aborted': self.aborted or ''}
 
     def _now(self) -> float:
         return float(self.get_clock().now().nanoseconds) * 1e-9

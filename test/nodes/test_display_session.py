@@ -1,0 +1,133 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Human-steered sessions with the display through the experiment runner, as real processes.
+
+The display renders offscreen (p3tinydisplay) and desk mode takes its events from a script
+(`driver_sim.display.desk_script`): a closed-loop preview follower moves the pointer, so
+``steer_cmd`` comes from the same DeskInput -> InputSampler -> steer_cmd path as a person's
+mouse, and a scripted ``close`` stands in for the window's close button.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from ros_helpers import PARAMS, new_domain_id
+
+from driver_sim.cli import main
+from driver_sim.experiment.runner import EXIT_ABORTED, ExperimentRunner
+from driver_sim.experiment.session import load_session
+from driver_sim.io.bag import read_bag_metadata
+from driver_sim.io.trial_data import load_trial
+
+pytestmark = pytest.mark.ros
+
+_ROAD = '{kind: random, length_m: 110.0, cutoff_cycles_per_m: 0.1, psd_magnitude: 5.0e-5, ' \
+        'psd_exponent: -2.0}'
+
+
+def _files(tmp: Path, script: str, trials: int = 2) -> Path:
+    (tmp / 'script.yaml').write_text(textwrap.dedent(script))
+    (tmp / 'display.yaml').write_text(textwrap.dedent(f"""\
+        driver_display:
+          ros__parameters:
+            width_px: 320
+            height_px: 180
+            frame_rate_hz: 50.0
+            countdown_s: 0.5
+            desk_script: {tmp / 'script.yaml'}
+        """))
+    rows = '\n'.join(f'  - {{track: {k + 1}, speed_mps: 15.0, width_m: 3.5, '
+                     f'road: {{seed: {3101 + k}}}}}' for k in range(trials))
+    session = tmp / 'session.yaml'
+    session.write_text(f"""\
+session: desk_offscreen
+steering: human
+clock_mode: realtime
+display: offscreen
+input: desk
+audio: none
+display_params: {tmp / 'display.yaml'}
+vehicle: {PARAMS / 'vehicle.yaml'}
+warmup_s: 1.0
+road: {_ROAD}
+trials:
+{rows}
+""")
+    return session
+
+
+def _our_nodes_alive() -> list[int]:
+    """Pids of processes this test process started as nodes (DRIVER_SIM_PARENT_PID)."""
+    mark = f'DRIVER_SIM_PARENT_PID={os.getpid()}'.encode()
+    alive = []
+    for d in Path('/proc').iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            if mark in (d / 'environ').read_bytes().split(b'\0'):
+                alive.append(int(d.name))
+        except OSError:
+            continue
+    return alive
+
+
+def test_a_desk_session_offscreen_completes_records_frame_timing_and_identifies(tmp_path):
+    session = load_session(_files(tmp_path, """\
+        follow: {preview_s: 0.6, gain_rad_per_m: 0.25, heading_gain_rad_per_rad: 1.0}
+        """))
+    runner = ExperimentRunner(session, tmp_path / 'out', domain_id=new_domain_id())
+    outcomes = runner.run()
+    assert [o.outcome for o in outcomes] == ['completed', 'completed']
+    assert runner.aborted is None and not _our_nodes_alive()
+    assert runner.steer_publishers == ['driver_display']     # one human input, no CAN node
+    assert not any(n.name.startswith('can_') for n in runner.processes.nodes)
+    for o in outcomes:
+        data = load_trial(o.bag_path)
+        assert data.metadata.outcome == 'completed'
+        frames = data.stream('frame_timing')
+        shown = np.isfinite(frames['state_age_s'])
+        duration = o.trial.duration_s
+        assert frames['time_s'].size > 0.3 * duration * 50           # ~50 Hz, loaded machine
+        assert np.all(frames['state_age_s'][shown] > 0.0)
+        vs, steer = data.stream('vehicle_state'), data.stream('steer_cmd')
+        assert not vs['steer_input_stale'][0]          # started on a live desk input
+        assert np.all(steer['source'] == 0)           # SOURCE_HUMAN, from the display
+        assert np.mean(steer['stale']) < 0.05
+        assert np.ptp(steer['steer_wheel_angle_rad']) > 0.005        # the follower steered
+        err = data.stream('lateral_error')
+        kept = ~err['warmup'].astype(bool)
+        assert np.max(np.abs(err['lateral_error_m'][kept])) < 0.75   # ... and kept the lane
+        assert o.display and float(o.display['rate_hz']) > 0.0     # the summary has it
+    store = tmp_path / 'r.sqlite'
+    code = main(['identify', str(outcomes[0].bag_path), '--store', str(store), '--workers',
+                 '1', '--json'])
+    assert code == 0                                   # a fit (flagged or not) came out
+
+
+def test_closing_the_window_mid_trial_aborts_keeps_the_bag_and_stops_every_node(
+        tmp_path, capsys):
+    session = _files(tmp_path, """\
+        events:
+          - {trial: 0, t_s: 1.5, kind: close}
+        """)
+    code = main(['experiment', 'run', str(session), '--out', str(tmp_path / 'out'),
+                 '--domain-id', str(new_domain_id()), '--json'])
+    assert code == EXIT_ABORTED
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary['aborted'] is True and len(summary['trials']) == 1      # trial 1 not run
+    row = summary['trials'][0]
+    assert row['outcome'] == 'aborted' and 'window was closed' in row['abort_reason']
+    assert not _our_nodes_alive()                       # every node stopped
+    bag = Path(row['bag'])
+    meta = read_bag_metadata(bag).trial                 # closed cleanly, readable
+    assert meta is not None and meta.outcome == 'aborted'
+    assert 'window was closed' in meta.abort_reason
+    data = load_trial(bag)
+    vs = data.stream('vehicle_state')
+    assert 0.5 < vs['time_s'][-1] - vs['time_s'][0] < 6.0    # stopped mid-trial (7.3 s)
+    assert data.stream('frame_timing')['time_s'].size > 0
