@@ -97,7 +97,8 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
           publishers=(_DRIVER,), subscribers=(_VEHICLE, _RECORDER)),
     Topic('pedals', _MSGS + 'Pedals', 'stream',
           'virtual driver in free speed: every driver instant; CAN bridge: every pedal '
-          'frame; driver_display (input desk|joystick): with steer_cmd', publishers=(_DRIVER,), subscribers=(_VEHICLE, _RECORDER)),
+          'frame; driver_display (input desk|joystick): with steer_cmd',
+          publishers=(_DRIVER,), subscribers=(_VEHICLE, _RECORDER)),
     Topic('torque_demand', _MSGS + 'TorqueDemand', 'stream',
           'with every vehicle state, when publish_torque (human steering)',
           publishers=(_VEHICLE,), subscribers=(_RECORDER,)),

@@ -29,11 +29,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from driver_sim.display.params import DisplayParams
+from driver_sim.display.session_io import ABORT_REASONS
 from driver_sim.display.view import DriverView, FrameRecord
 from driver_sim.io.param_schema import ParamGroup, fields_of
-from driver_sim.display.session_io import ABORT_REASONS
 from driver_sim.nodes import convert
-from driver_sim.nodes.display_io import display_session
 from driver_sim.nodes.common import (
     Diagnostics,
     declare_clock_mode,
@@ -42,6 +41,7 @@ from driver_sim.nodes.common import (
     run_node,
     subscription,
 )
+from driver_sim.nodes.display_io import display_session
 from driver_sim_msgs.msg import Road, TrialEvent, VehicleState
 
 #: Every DisplayParams field is a parameter of the node.

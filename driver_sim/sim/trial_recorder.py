@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import dataclasses
-
 import re
 import struct
 from pathlib import Path

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-
 import pytest
 
 from driver_sim.core.road_generators import straight_road

@@ -93,7 +93,8 @@ def test_display_params_files_are_checked_by_parameter_name(tmp_path):
     f.write_text('driver_display:\n  ros__parameters:\n    input: desk\n')
     with pytest.raises(ConfigError, match=r'sets input; set it in the session file'):
         load_session(_session(tmp_path, f'display_params: {f}\n'))
-    f.write_text('driver_display:\n  ros__parameters:\n    width_px: 800\n    desk.rate_hz: 250.0\n')
+    f.write_text('driver_display:\n  ros__parameters:\n    width_px: 800\n'
+                 '    desk.rate_hz: 250.0\n')
     s = load_session(_session(tmp_path, f'display_params: {f}\ninput: desk\n'))
     assert s.display.params_file == str(f)
 
