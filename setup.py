@@ -56,7 +56,7 @@ setup(
     extras_require={'can': ['python-can', 'cantools'], 'plots': ['matplotlib'],
                     'dask': ['dask[distributed]'],
                     # display/: sound output, desk mode, game wheels (SDL)
-                    'display': ['pygame']},
+                    'display': ['pygame==2.6.1']},
     zip_safe=True,
     cmdclass={'build_py': BuildWithInterfaces},
     maintainer='driver_sim developers',

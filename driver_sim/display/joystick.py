@@ -2,7 +2,8 @@
 """A USB game wheel or joystick (e.g. a Logitech G29) through SDL (pygame.joystick).
 
 Issue 11, point 3: a person with a game wheel but no CAN rig. The axis mapping is a YAML
-file (``params/joystick_g29.yaml`` is shipped)::
+file (``params/joystick_g29.yaml`` is shipped; read by ``io.mapping_file``, checked by
+`parse_joystick_mapping`)::
 
     device: G29            # a part of the SDL joystick name (any case); '' : the first
     steer:    {axis: 0, raw_at_zero: 0.0, raw_at_full: 1.0, full_value: -7.853981633974483}
@@ -31,15 +32,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from driver_sim.core.param_meta import param
 from driver_sim.display.desk_input import InputSample, InputSampler
 from driver_sim.display.sdl import sdl_library
 from driver_sim.errors import ConfigError
 
 __all__ = ['AxisMap', 'JoystickInput', 'JoystickMapping', 'JoystickParams',
-           'default_mapping_path', 'load_joystick_mapping', 'map_axes']
+           'default_mapping_path', 'map_axes', 'parse_joystick_mapping']
 
 _ROLES = ('steer', 'throttle', 'brake')
 _TOP_KEYS = ('device', *_ROLES)
@@ -167,13 +166,15 @@ def _axis_map(raw: Any, where: str) -> AxisMap:
     return AxisMap(axis=axis, **values)
 
 
-def load_joystick_mapping(path: str | Path | None = None) -> JoystickMapping:
-    """Read and check a joystick mapping file.
+def parse_joystick_mapping(doc: Mapping[str, Any], source: str) -> JoystickMapping:
+    """Check a joystick mapping (a mapping file's content, see the module docstring).
 
     Parameters
     ----------
-    path : str or Path, optional
-        The YAML; None or '': the shipped ``params/joystick_g29.yaml``.
+    doc : Mapping
+        The file's top-level mapping (``io.mapping_file.read_mapping`` reads it).
+    source : str
+        Where it came from (the file), for messages.
 
     Returns
     -------
@@ -182,23 +183,14 @@ def load_joystick_mapping(path: str | Path | None = None) -> JoystickMapping:
     Raises
     ------
     ConfigError
-        If the file is missing or not YAML, or for an unknown key (the valid ones are
-        named), a missing ``steer``, a value of the wrong type or out of range, or two
-        roles on one axis.
+        For an unknown key (the valid ones are named), a missing ``steer``, a value of the
+        wrong type or out of range, or two roles on one axis.
     """
-    p = Path(path) if path else default_mapping_path()
-    try:
-        doc = yaml.safe_load(p.read_text())
-    except OSError as err:
-        raise ConfigError(f'joystick mapping {p}: cannot read it ({err.strerror}); give '
-                          'joystick.mapping_file an existing YAML (see '
-                          'params/joystick_g29.yaml)') from err
-    except yaml.YAMLError as err:
-        raise ConfigError(f'joystick mapping {p}: not valid YAML: {err}') from err
+    p = source
     if not isinstance(doc, Mapping):
         raise ConfigError(f'joystick mapping {p}: must be a mapping with keys '
                           f'{", ".join(_TOP_KEYS)}')
-    bad = sorted(set(doc) - set(_TOP_KEYS))
+    bad = sorted(set(doc) - set(_TOP_KEYS), key=str)
     if bad:
         raise ConfigError(f'{p}: unknown key(s) {", ".join(map(str, bad))}; valid: '
                           f'{", ".join(_TOP_KEYS)}')
@@ -216,7 +208,7 @@ def load_joystick_mapping(path: str | Path | None = None) -> JoystickMapping:
         raise ConfigError(f'{p}: two roles on one axis: '
                           f'{", ".join(f"{r}={m.axis}" for r, m in maps.items())}')
     return JoystickMapping(device, maps['steer'], maps.get('throttle'), maps.get('brake'),
-                           str(p))
+                           source)
 
 
 def map_axes(mapping: JoystickMapping, axes: Sequence[float]) -> tuple[float, float, float]:
@@ -255,12 +247,14 @@ def _warn(text: str) -> None:
 
 
 class JoystickInput:
-    """A joystick sampled at ``rate_hz``, each sample handed to `publish`.
+    """A joystick sampled at `rate_hz`, each sample handed to `publish`.
 
     Parameters
     ----------
-    params : JoystickParams
-        Mapping file and rate.
+    mapping : JoystickMapping
+        Device and axes (`parse_joystick_mapping`).
+    rate_hz : float
+        Sample rate [Hz].
     publish : callable
         Called with each InputSample (on the sampling thread).
     on_warning : callable, optional
@@ -269,11 +263,11 @@ class JoystickInput:
         Monotonic time [s] (default ``time.monotonic``).
     """
 
-    def __init__(self, params: JoystickParams, publish: Callable[[InputSample], None], *,
+    def __init__(self, mapping: JoystickMapping, rate_hz: float,
+                 publish: Callable[[InputSample], None], *,
                  on_warning: Callable[[str], None] | None = None,
                  clock: Callable[[], float] = time.monotonic) -> None:
-        self.params = params
-        self.mapping = load_joystick_mapping(params.mapping_file or None)
+        self.mapping = mapping
         self._say = on_warning or _warn
         self._clock = clock
         self._joystick: Any = None
@@ -281,7 +275,7 @@ class JoystickInput:
         self._lib: Any = None
         self._prev: tuple[float, float] | None = None
         self.device_name = ''
-        self.sampler = InputSampler(self.sample, publish, params.rate_hz, clock=clock,
+        self.sampler = InputSampler(self.sample, publish, rate_hz, clock=clock,
                                     name='joystick-input')
 
     def open(self) -> bool:

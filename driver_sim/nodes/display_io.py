@@ -16,13 +16,20 @@ from rclpy.node import Node
 from driver_sim.display.audio import SoundParams, SoundSynth
 from driver_sim.display.audio_output import AudioOutput, AudioOutputParams
 from driver_sim.display.desk_input import DeskInputPublisher, DeskParams, InputSample
-from driver_sim.display.joystick import JoystickInput, JoystickParams
+from driver_sim.display.joystick import (
+    JoystickInput,
+    JoystickMapping,
+    JoystickParams,
+    default_mapping_path,
+    parse_joystick_mapping,
+)
+from driver_sim.io.mapping_file import read_mapping
 from driver_sim.io.param_schema import ParamGroup, fields_of
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import declare_group, publisher
 
 __all__ = ['AUDIO', 'DESK', 'JOYSTICK', 'SOUND', 'HumanInputPublishers', 'desk_input',
-           'joystick_input', 'sound_output']
+           'joystick_input', 'joystick_mapping', 'sound_output']
 
 #: The speed tone and the lane buzzer (``sound.*``): builds a SoundParams.
 SOUND = ParamGroup('sound', fields_of(SoundParams), lambda v: SoundParams(**v),
@@ -63,11 +70,18 @@ def desk_input(node: Node) -> DeskInputPublisher:
     return DeskInputPublisher(params, HumanInputPublishers(node))
 
 
+def joystick_mapping(path: str = '') -> JoystickMapping:
+    """Read and check a joystick mapping file ('': the shipped params/joystick_g29.yaml)."""
+    doc, source = read_mapping(path or default_mapping_path(), what='joystick mapping',
+                               parameter='joystick.mapping_file')
+    return parse_joystick_mapping(doc, source)
+
+
 def joystick_input(node: Node) -> JoystickInput:
     """Declare ``joystick.*`` and build the game wheel publishing on `node` (``start``)."""
     params: JoystickParams = declare_group(node, JOYSTICK)
-    return JoystickInput(params, HumanInputPublishers(node),
-                         on_warning=node.get_logger().warning)
+    return JoystickInput(joystick_mapping(params.mapping_file), params.rate_hz,
+                         HumanInputPublishers(node), on_warning=node.get_logger().warning)
 
 
 def sound_output(node: Node) -> tuple[SoundSynth, AudioOutput]:

@@ -17,13 +17,21 @@ from driver_sim.display.joystick import (
     JoystickInput,
     JoystickParams,
     default_mapping_path,
-    load_joystick_mapping,
     map_axes,
+    parse_joystick_mapping,
 )
 from driver_sim.errors import ConfigError
+from driver_sim.io.mapping_file import read_mapping
 
 G29 = default_mapping_path()
 FULL = 7.853981633974483
+
+
+def load_joystick_mapping(path=None):
+    """As the node reads one (nodes.display_io.joystick_mapping), without ROS."""
+    doc, source = read_mapping(path or G29, what='joystick mapping',
+                               parameter='joystick.mapping_file')
+    return parse_joystick_mapping(doc, source)
 
 
 def test_the_shipped_g29_mapping_loads():
@@ -148,7 +156,7 @@ def _mapping(tmp_path: Path, device: str) -> str:
 def test_a_virtual_wheel_through_sdl_gives_the_mapped_samples(wheel, tmp_path):
     assert 'virtual' in wheel.name.lower()
     got: list = []
-    joy = JoystickInput(JoystickParams(mapping_file=_mapping(tmp_path, 'virtual')),
+    joy = JoystickInput(load_joystick_mapping(_mapping(tmp_path, 'virtual')), 200.0,
                         got.append)
     assert joy.open()
     assert joy.device_name == wheel.name
@@ -187,8 +195,7 @@ def test_the_joystick_is_sampled_on_its_own_thread(wheel, tmp_path):
             cond.notify_all()
 
     wheel.set(0, -1.0)
-    joy = JoystickInput(JoystickParams(mapping_file=_mapping(tmp_path, 'virtual'),
-                                       rate_hz=200.0), publish)
+    joy = JoystickInput(load_joystick_mapping(_mapping(tmp_path, 'virtual')), 200.0, publish)
     assert joy.start()
     try:
         with cond:
@@ -202,7 +209,7 @@ def test_the_joystick_is_sampled_on_its_own_thread(wheel, tmp_path):
 
 def test_no_matching_joystick_is_one_warning_and_stale_samples(wheel, tmp_path):
     said: list[str] = []
-    joy = JoystickInput(JoystickParams(mapping_file=_mapping(tmp_path, 'G29')), print,
+    joy = JoystickInput(load_joystick_mapping(_mapping(tmp_path, 'G29')), 200.0, print,
                         on_warning=said.append)
     assert joy.open() is False
     assert len(said) == 1

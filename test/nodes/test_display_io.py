@@ -112,3 +112,21 @@ def test_the_display_parameter_groups_check_files_as_the_others_do():
     with pytest.raises(ConfigError, match='audio must be one of on, none'):
         AUDIO.load({'audio': 'loud'}, source='f.yaml')
     assert DESK.load({}, source='f.yaml').rate_hz == 200.0
+
+
+def test_the_joystick_input_reads_its_mapping_file_by_parameter(probe, tmp_path):
+    from driver_sim.nodes.display_io import joystick_input, joystick_mapping
+    assert joystick_mapping().device == 'G29'
+    node = Node('driver_display_joy', context=probe.context, parameter_overrides=[
+        Parameter('joystick.mapping_file', value=str(tmp_path / 'missing.yaml'))])
+    try:
+        with pytest.raises(ConfigError, match='give joystick.mapping_file an existing YAML'):
+            joystick_input(node)
+    finally:
+        node.destroy_node()
+    node = Node('driver_display_joy2', context=probe.context)
+    try:
+        joy = joystick_input(node)
+        assert joy.mapping.device == 'G29' and joy.sampler.period_s == pytest.approx(0.005)
+    finally:
+        node.destroy_node()
