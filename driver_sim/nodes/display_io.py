@@ -26,9 +26,11 @@ from driver_sim.display.joystick import (
 from driver_sim.io.mapping_file import read_mapping
 from driver_sim.io.param_schema import ParamGroup, fields_of
 from driver_sim.nodes import convert
-from driver_sim.nodes.common import declare_group, publisher
+from driver_sim.nodes.common import declare_group, publisher, subscription
+from driver_sim_msgs.msg import LateralError
 
-__all__ = ['AUDIO', 'DESK', 'JOYSTICK', 'SOUND', 'HumanInputPublishers', 'desk_input',
+__all__ = ['AUDIO', 'DESK', 'JOYSTICK', 'SOUND', 'DisplaySound', 'HumanInputPublishers',
+           'desk_input',
            'joystick_input', 'joystick_mapping', 'sound_output']
 
 #: The speed tone and the lane buzzer (``sound.*``): builds a SoundParams.
@@ -93,3 +95,41 @@ def sound_output(node: Node) -> tuple[SoundSynth, AudioOutput]:
     audio: AudioOutputParams = declare_group(node, AUDIO)
     synth = SoundSynth(sound)
     return synth, AudioOutput(synth, audio, on_warning=node.get_logger().warning)
+
+
+class DisplaySound:
+    """The display node's sound: the tone follows the frames' vehicle state, the buzzer
+    the ``lateral_error`` topic's ``lane_departure`` (subscribed here, newest only, so its
+    onset does not wait for a frame).
+
+    Parameters
+    ----------
+    node : Node
+        The display node (``sound.*`` and ``audio*`` are declared on it).
+    clock_mode : str, optional
+        QoS mode of the subscription (a human drives in real time).
+
+    Notes
+    -----
+    Add `frame_hook` to the node's frame hooks: it takes ``record.state.speed_mps`` of
+    each presented frame. Call `close` when the node stops.
+    """
+
+    def __init__(self, node: Node, clock_mode: str = 'realtime') -> None:
+        self.synth, self.output = sound_output(node)
+        subscription(node, 'lateral_error', self._on_lateral_error, clock_mode,
+                     newest_only=True)
+        self.output.start()
+
+    def _on_lateral_error(self, msg: LateralError) -> None:
+        self.synth.set_state(out_of_lane=msg.lane_departure)
+
+    def frame_hook(self, _node: Node, record: object) -> None:
+        """After each frame: the speed of the state it showed (if any)."""
+        state = getattr(record, 'state', None)
+        if state is not None:
+            self.synth.set_state(speed_mps=state.speed_mps)
+
+    def close(self) -> None:
+        """Stop the sound (idempotent)."""
+        self.output.close()

@@ -130,3 +130,34 @@ def test_the_joystick_input_reads_its_mapping_file_by_parameter(probe, tmp_path)
         assert joy.mapping.device == 'G29' and joy.sampler.period_s == pytest.approx(0.005)
     finally:
         node.destroy_node()
+
+
+def test_display_sound_follows_frames_and_the_lateral_error_topic(probe):
+    from types import SimpleNamespace
+
+    from driver_sim.display.audio import tone_hz
+    from driver_sim.nodes.common import publisher
+    from driver_sim.nodes.display_io import DisplaySound
+    from driver_sim_msgs.msg import LateralError
+
+    node = Node('driver_display_snd', context=probe.context,
+                parameter_overrides=[Parameter('audio', value='none')])
+    probe.executor.add_node(node)
+    pub = publisher(probe.node, 'lateral_error', 'realtime')
+    sound = DisplaySound(node)
+    try:
+        sound.frame_hook(node, SimpleNamespace(state=SimpleNamespace(speed_mps=30.0)))
+        sound.frame_hook(node, SimpleNamespace(state=None))     # a frame with no state yet
+        assert sound.synth._target_hz == pytest.approx(tone_hz(sound.synth.params, 30.0))
+
+        def buzzing_after(flag: bool) -> bool:
+            pub.publish(LateralError(lane_departure=flag))
+            sound.synth.render(480)
+            return sound.synth.buzzing == flag
+
+        probe.spin_until(lambda: buzzing_after(True), 30.0, 'the buzzer on')
+        probe.spin_until(lambda: buzzing_after(False), 30.0, 'the buzzer off')
+    finally:
+        sound.close()
+        probe.executor.remove_node(node)
+        node.destroy_node()
