@@ -57,7 +57,7 @@ setup(
     extras_require={'can': ['python-can', 'cantools'], 'plots': ['matplotlib'],
                     'dask': ['dask[distributed]'],
                     # display/: the view (Panda3D), sound output, desk mode, game wheels (SDL)
-                    'display': ['panda3d==1.10.16', 'pygame']},
+                    'display': ['panda3d==1.10.16', 'pygame==2.6.1']},
     zip_safe=True,
     cmdclass={'build_py': BuildWithInterfaces},
     maintainer='driver_sim developers',

@@ -1,10 +1,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """Scripted desk input: window events replayed from a file, for tests without a person.
 
-A script (YAML, the driver_display parameter ``desk_script``; test-only, a person uses the
-window) stands in for the window's mouse and keyboard. Each frame it gives the frame's
-`DeskEvent` list, which goes through `DeskInput` exactly as the window's would, plus two
-window actions a person can take: ``escape`` (the Esc key) and ``close`` (the window's
+A script (a YAML mapping, the driver_display parameter ``desk_script``, read by the node
+through `driver_sim.io.mapping_file`; test-only, a person uses the window) stands in for
+the window's mouse and keyboard. Each frame it gives the frame's `DeskEvent` list, which
+goes through `DeskInput` exactly as the window's would, plus two window actions a person
+can take: ``escape`` (the Esc key) and ``close`` (the window's
 close button), both of which abort the session::
 
     follow:                 # optional: a closed-loop pointer (a simple preview driver)
@@ -25,18 +26,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
-
-import yaml
 
 from driver_sim.core.road import Road, project_point
 from driver_sim.display.camera import ViewState
 from driver_sim.display.desk_input import DeskEvent
 from driver_sim.errors import ConfigError
 
-__all__ = ['ABORT_KINDS', 'DeskScript', 'Follower', 'ScriptedEvent',
-           'load_desk_script']
+__all__ = ['ABORT_KINDS', 'DeskScript', 'Follower', 'ScriptedEvent', 'parse_desk_script']
 
 #: Script events that abort the session (the Esc key, the window's close button).
 ABORT_KINDS = ('escape', 'close')
@@ -146,14 +143,15 @@ def _number(value: Any, where: str) -> float:
     return float(value)
 
 
-def load_desk_script(path: str | Path, *, max_steer_rad: float,
-                     width_px: float) -> DeskScript:
-    """Read a desk script (module docstring); ConfigError naming the entry that is wrong."""
-    p = Path(path)
-    try:
-        doc = yaml.safe_load(p.read_text()) or {}
-    except (OSError, yaml.YAMLError) as err:
-        raise ConfigError(f'desk_script {p}: cannot be read ({err})') from None
+def parse_desk_script(doc: Any, p: str, *, max_steer_rad: float,
+                      width_px: float) -> DeskScript:
+    """Check a desk script's mapping `doc` (from file `p`; module docstring).
+
+    Raises
+    ------
+    ConfigError
+        Naming the file and the entry that is wrong.
+    """
     if not isinstance(doc, dict) or set(doc) - {'follow', 'events'}:
         raise ConfigError(f'desk_script {p}: a mapping with keys follow, events')
     follower = None

@@ -6,8 +6,8 @@
 * says when the display is **up** for a trial (its road drawn in a presented frame, or the
   trial's start event seen with ``display: none``), so the node acknowledges ``ready`` and
   the vehicle starts the trial only then (as ``await_wheel`` waits for the wheel);
-* feeds the **sound** synth the shown state's speed (the lane buzzer comes from the
-  ``lateral_error`` topic's ``lane_departure``, `on_lane_departure`);
+* hands each frame to the **sound** (``nodes.display_io.DisplaySound``: the tone from the
+  shown state's speed; the lane buzzer from the ``lateral_error`` topic);
 * feeds **desk mode** the window's mouse and key events (or a test's `DeskScript`);
 * notices **Esc** and the window's **close** button: `abort` says why, and the node tells
   the runner (a StepAck ``aborted``), which ends the trial as aborted.
@@ -87,8 +87,8 @@ class DisplaySession:
     ----------
     view : DriverView
         The node's view (scene, states, screens).
-    synth : SoundSynth or None
-        The sound (None: ``audio: none``).
+    sound : DisplaySound or None
+        The sound: its ``frame_hook(None, record)`` is called each frame.
     desk : DeskInputPublisher or None
         Desk mode (``input: desk``), fed each frame.
     events : WindowEvents or DeskScript or None
@@ -96,9 +96,9 @@ class DisplaySession:
         (`display.desk_script`), or nothing (``display: none``).
     """
 
-    def __init__(self, view: DriverView, *, synth: Any = None, desk: Any = None,
+    def __init__(self, view: DriverView, *, sound: Any = None, desk: Any = None,
                  events: Any = None) -> None:
-        self.view, self.synth, self.desk, self.events = view, synth, desk, events
+        self.view, self.sound, self.desk, self.events = view, sound, desk, events
         self.started: set[int] = set()       # trials whose start event came
         self.ready: set[int] = set()         # trials the display said it is up for
         self.current: int = 0                # the newest trial started
@@ -107,11 +107,6 @@ class DisplaySession:
         """A trial's start event."""
         self.started.add(trial_index)
         self.current = trial_index
-
-    def on_lane_departure(self, out_of_lane: bool) -> None:
-        """``lateral_error.lane_departure``: the buzzer on or off."""
-        if self.synth is not None:
-            self.synth.set_state(out_of_lane=out_of_lane)
 
     def on_frame(self, record: FrameRecord, now_s: float) -> int | None:
         """After each presented frame; the trial the display is now up for (once), or None.
@@ -124,8 +119,8 @@ class DisplaySession:
             The node's time [s] (a script's clock).
         """
         state = record.state
-        if self.synth is not None and state is not None:
-            self.synth.set_state(speed_mps=state.speed_mps)
+        if self.sound is not None:
+            self.sound.frame_hook(None, record)
         frame_events: list[DeskEvent] = []
         src = self.events
         if src is not None and hasattr(src, 'frame'):

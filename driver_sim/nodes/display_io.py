@@ -18,15 +18,24 @@ from rclpy.node import Node
 from driver_sim.display.audio import SoundParams, SoundSynth
 from driver_sim.display.audio_output import AudioOutput, AudioOutputParams
 from driver_sim.display.desk_input import DeskInputPublisher, DeskParams, InputSample
-from driver_sim.display.joystick import JoystickInput, JoystickParams
+from driver_sim.display.joystick import (
+    JoystickInput,
+    JoystickMapping,
+    JoystickParams,
+    default_mapping_path,
+    parse_joystick_mapping,
+)
 from driver_sim.display.session_io import DisplaySession, InputParams
 from driver_sim.display.view import DriverView
+from driver_sim.io.mapping_file import read_mapping
 from driver_sim.io.param_schema import ParamGroup, fields_of
 from driver_sim.nodes import convert
-from driver_sim.nodes.common import declare_group, publisher
+from driver_sim.nodes.common import declare_group, publisher, subscription
+from driver_sim_msgs.msg import LateralError
 
-__all__ = ['AUDIO', 'DESK', 'INPUT', 'JOYSTICK', 'SOUND', 'HumanInputPublishers',
-           'desk_input', 'display_session', 'joystick_input', 'sound_output']
+__all__ = ['AUDIO', 'DESK', 'INPUT', 'JOYSTICK', 'SOUND', 'DisplaySound',
+           'HumanInputPublishers', 'desk_input', 'display_session', 'joystick_input',
+           'joystick_mapping', 'sound_output']
 
 #: The speed tone and the lane buzzer (``sound.*``): builds a SoundParams.
 SOUND = ParamGroup('sound', fields_of(SoundParams), lambda v: SoundParams(**v),
@@ -70,11 +79,18 @@ def desk_input(node: Node) -> DeskInputPublisher:
     return DeskInputPublisher(params, HumanInputPublishers(node))
 
 
+def joystick_mapping(path: str = '') -> JoystickMapping:
+    """Read and check a joystick mapping file ('': the shipped params/joystick_g29.yaml)."""
+    doc, source = read_mapping(path or default_mapping_path(), what='joystick mapping',
+                               parameter='joystick.mapping_file')
+    return parse_joystick_mapping(doc, source)
+
+
 def joystick_input(node: Node) -> JoystickInput:
     """Declare ``joystick.*`` and build the game wheel publishing on `node` (``start``)."""
     params: JoystickParams = declare_group(node, JOYSTICK)
-    return JoystickInput(params, HumanInputPublishers(node),
-                         on_warning=node.get_logger().warning)
+    return JoystickInput(joystick_mapping(params.mapping_file), params.rate_hz,
+                         HumanInputPublishers(node), on_warning=node.get_logger().warning)
 
 
 def sound_output(node: Node) -> tuple[SoundSynth, AudioOutput]:
@@ -88,21 +104,63 @@ def sound_output(node: Node) -> tuple[SoundSynth, AudioOutput]:
     return synth, AudioOutput(synth, audio, on_warning=node.get_logger().warning)
 
 
+class DisplaySound:
+    """The display node's sound: the tone follows the frames' vehicle state, the buzzer
+    the ``lateral_error`` topic's ``lane_departure`` (subscribed here, newest only, so its
+    onset does not wait for a frame).
+
+    Parameters
+    ----------
+    node : Node
+        The display node (``sound.*`` and ``audio*`` are declared on it).
+    clock_mode : str, optional
+        QoS mode of the subscription (a human drives in real time).
+
+    Notes
+    -----
+    Add `frame_hook` to the node's frame hooks: it takes ``record.state.speed_mps`` of
+    each presented frame. Call `close` when the node stops.
+    """
+
+    def __init__(self, node: Node, clock_mode: str = 'realtime') -> None:
+        self.synth, self.output = sound_output(node)
+        subscription(node, 'lateral_error', self._on_lateral_error, clock_mode,
+                     newest_only=True)
+        self.output.start()
+
+    def _on_lateral_error(self, msg: LateralError) -> None:
+        self.synth.set_state(out_of_lane=msg.lane_departure)
+
+    def frame_hook(self, _node: Node, record: object) -> None:
+        """After each frame: the speed of the state it showed (if any)."""
+        state = getattr(record, 'state', None)
+        if state is not None:
+            self.synth.set_state(speed_mps=state.speed_mps)
+
+    def close(self) -> None:
+        """Stop the sound (idempotent)."""
+        self.output.close()
+
+    def diagnostics(self) -> dict[str, object]:
+        """The output's counters for /diagnostics."""
+        return self.output.diagnostics()
+
+
 def display_session(node: Node, view: DriverView, engine: Any) -> tuple[DisplaySession,
                                                                          list[Any]]:
     """Declare ``input``, ``desk_script``, ``sound.*``, ``audio*`` (and ``desk.*`` or
-    ``joystick.*`` for that input); start sound and input; the session logic and what to
-    close on the way out.
+    ``joystick.*`` for that input); start sound (`DisplaySound`) and input; the session
+    logic and what to close on the way out (each with ``close`` and ``diagnostics``).
 
     ``input: can`` publishes no ``steer_cmd`` (the CAN bridge does); ``desk`` takes the
     window's events, or a `desk_script`'s; every input watches Esc and the close button.
     """
-    from driver_sim.display.desk_script import load_desk_script
+    from driver_sim.display.desk_script import parse_desk_script
     from driver_sim.display.window_events import WindowEvents
 
     inp: InputParams = declare_group(node, INPUT)
-    synth, out = sound_output(node)
-    closers: list[Any] = [out]
+    sound = DisplaySound(node)
+    closers: list[Any] = [sound]
     desk = None
     buttons: tuple[str, ...] = ()
     if inp.input == 'desk':
@@ -113,12 +171,13 @@ def display_session(node: Node, view: DriverView, engine: Any) -> tuple[DisplayS
         closers.append(joystick_input(node))
     events: Any = None
     if inp.desk_script:
-        events = load_desk_script(inp.desk_script,
-                                  max_steer_rad=desk.input.params.max_steer_rad if desk
-                                  else 1.0, width_px=view.params.width_px)
+        doc, source = read_mapping(inp.desk_script, what='desk script',
+                                   parameter='desk_script')
+        events = parse_desk_script(doc, source, width_px=view.params.width_px,
+                                   max_steer_rad=desk.input.params.max_steer_rad if desk
+                                   else 1.0)
     elif engine is not None:
         events = WindowEvents(engine, buttons)
-    for c in closers:
-        c.start()
-    return DisplaySession(view, synth=synth if out.params.audio != 'none' else None,
-                          desk=desk, events=events), closers
+    for c in closers[1:]:
+        c.start()                   # (the sound started itself)
+    return DisplaySession(view, sound=sound, desk=desk, events=events), closers

@@ -72,8 +72,6 @@ class DriverDisplayNode(Node):
         subscription(self, 'road', self._on_road, mode)
         subscription(self, 'trial', self._on_trial, mode)
         subscription(self, 'vehicle_state', self._on_state, mode, newest_only=True)
-        subscription(self, 'lateral_error', lambda m: self.session.on_lane_departure(
-            bool(m.lane_departure)), mode, newest_only=True)
         self.period_s = 1.0 / self.params.frame_rate_hz
         self._next = time.monotonic()
         self.aborted: str | None = None

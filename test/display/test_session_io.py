@@ -4,11 +4,12 @@
 from __future__ import annotations
 
 import pytest
+import yaml
 
 from driver_sim.core.road_generators import straight_road
 from driver_sim.display.camera import ViewState
 from driver_sim.display.desk_input import DeskInput, DeskParams
-from driver_sim.display.desk_script import DeskScript, Follower, ScriptedEvent, load_desk_script
+from driver_sim.display.desk_script import DeskScript, Follower, ScriptedEvent, parse_desk_script
 from driver_sim.display.params import DisplayParams
 from driver_sim.display.session_io import DisplaySession, InputParams
 from driver_sim.display.view import DriverView
@@ -50,10 +51,12 @@ def test_a_script_replays_its_events_per_trial_and_the_pointer_gives_the_angle()
     assert script.abort == 'escape'
 
 
-def test_a_follower_script_puts_the_pointer_where_its_angle_is(tmp_path):
-    f = tmp_path / 's.yaml'
-    f.write_text('follow: {preview_s: 0.5, gain_rad_per_m: 0.5}\n')
-    script = load_desk_script(f, max_steer_rad=1.0, width_px=400)
+def _script(text: str):   # noqa: ANN202
+    return parse_desk_script(yaml.safe_load(text), 's.yaml', max_steer_rad=1.0, width_px=400)
+
+
+def test_a_follower_script_puts_the_pointer_where_its_angle_is():
+    script = _script('follow: {preview_s: 0.5, gain_rad_per_m: 0.5}\n')
     road = straight_road(500.0, 3.5)
     events = script.frame(0.0, 0, road, _state(0.0, y=0.4))
     desk = DeskInput(DeskParams(max_steer_rad=1.0))
@@ -67,11 +70,9 @@ def test_a_follower_script_puts_the_pointer_where_its_angle_is(tmp_path):
     ('follow: {preview: 1}\n', r'follow takes preview_s'),
     ('[1, 2]\n', r'a mapping with keys follow, events'),
 ])
-def test_bad_scripts_are_refused_by_entry(tmp_path, text, message):
-    f = tmp_path / 's.yaml'
-    f.write_text(text)
+def test_bad_scripts_are_refused_by_entry(text, message):
     with pytest.raises(ConfigError, match=message):
-        load_desk_script(f, max_steer_rad=1.0, width_px=400)
+        _script(text)
 
 
 def test_input_params_name_the_choices():
