@@ -39,6 +39,9 @@ from driver_sim_msgs.msg import Road, TrialEvent, VehicleState
 #: Every DisplayParams field is a parameter of the node.
 DISPLAY = ParamGroup('display', fields_of(DisplayParams), lambda v: DisplayParams(**v))
 
+#: Callbacks served without waiting before each frame (one each: state, trial, road, timer).
+_READY_PER_FRAME = 4
+
 #: Called after each frame: ``hook(node, record)`` (sound, desk input).
 FrameHook = Callable[['DriverDisplayNode', FrameRecord], None]
 
@@ -95,11 +98,14 @@ class DriverDisplayNode(Node):
         self.view.on_state(convert.view_state(msg), msg.trial_done)
 
     def spin_frame(self, executor: Any, _nodes: list[Node]) -> None:
-        """One turn of the loop: callbacks until the frame is due, then the frame."""
+        """One turn of the loop: callbacks until the frame is due (and those ready now,
+        when drawing is late), then the frame."""
         now = time.monotonic()
         while now < self._next:
             executor.spin_once(timeout_sec=min(self._next - now, 0.1))
             now = time.monotonic()
+        for _ in range(_READY_PER_FRAME):
+            executor.spin_once(timeout_sec=0.0)
         self._next = max(self._next + self.period_s, now - self.period_s)   # no bursts
         record = self.view.frame(self._now())
         if self.engine is not None:
