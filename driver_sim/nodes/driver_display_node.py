@@ -80,11 +80,11 @@ class DriverDisplayNode(Node):
         msg = self._road
         if msg is None:
             return
+        road = convert.road_from_msg(msg)
         seed = self._trials.get(msg.trial_index)
-        if seed is None:
-            seed = convert.road_from_msg(msg).metadata.get('seed')
-        self.view.set_road(convert.road_from_msg(msg), msg.trial_index,
-                           None if seed is None else int(seed))
+        if seed is None:                          # standalone: the road's own record
+            seed = road.metadata.get('seed')
+        self.view.set_road(road, msg.trial_index, None if seed is None else int(seed))
 
     def _on_trial(self, msg: TrialEvent) -> None:
         info = convert.trial_from_msg(msg)

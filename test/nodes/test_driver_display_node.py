@@ -60,7 +60,7 @@ def test_the_display_renders_offscreen_and_stamps_each_frame_with_the_state_it_s
     counters = [m.frame for m in timing]
     assert counters == sorted(counters) and len(set(counters)) == len(counters)
     assert len({m.state_tick for m in frames}) > len(frames) // 2   # newer states shown
-    assert all(m.frame_interval_s > 0.0 for m in frames)
+    assert all(m.frame_interval_s > 0.0 for m in frames if m.frame > 0)   # 0: the first
     status = [s for a in diags for s in a.status if s.name == 'driver_display'][-1]
     keys = {kv.key for kv in status.values}
     assert {'rate_hz', 'state_age_p95_ms', 'frame_interval_p95_ms'} <= keys
