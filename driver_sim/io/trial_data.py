@@ -30,6 +30,8 @@ _FIELDS: dict[str, tuple[str, ...]] = {
                          'steer_wheel_angle_rad', 'design_speed_mps', 'preview_spacing_m'),
     'pedals': ('throttle_ratio', 'brake_ratio'),
     'torque_demand': ('column_torque_nm',),
+    'frame_timing': ('frame', 'state_stamp_s', 'state_tick', 'state_age_s', 'extrapolation_s',
+                     'frame_interval_s', 'render_s'),
 }
 
 

@@ -7,11 +7,13 @@ import math
 import os
 import subprocess
 
+import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 
 from driver_sim.core.road_generators import straight_road
 from driver_sim.experiment.processes import executable
+from driver_sim.io.trial_data import load_trial
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import LATCHED_QOS, stream_qos
 from driver_sim.trial_info import TrialInfo
@@ -22,9 +24,10 @@ pytest.importorskip('panda3d')
 
 
 def test_the_display_renders_offscreen_and_stamps_each_frame_with_the_state_it_shows(
-        nodes, probe):
+        nodes, probe, tmp_path):
     timing = probe.collect(FrameTiming, 'frame_timing', stream_qos('realtime'))
     diags = probe.collect(DiagnosticArray, '/diagnostics', 50)
+    nodes.start('recorder', '-p', f'out_dir:={tmp_path / "bags"}')
     nodes.start('driver_display', '-p', 'display:=offscreen', '-p', 'width_px:=320',
                 '-p', 'height_px:=180', '-p', 'frame_rate_hz:=60.0')
     road = straight_road(3000.0, 3.5)
@@ -65,6 +68,16 @@ def test_the_display_renders_offscreen_and_stamps_each_frame_with_the_state_it_s
     keys = {kv.key for kv in status.values}
     assert {'rate_hz', 'state_age_p95_ms', 'frame_interval_p95_ms'} <= keys
     assert nodes.stop('driver_display') == 0
+    assert nodes.stop('recorder') == 0                   # the frame timing is in the bag
+    # (a standalone recorder opens a bag on the first data and another on the start event;
+    # best effort: it may miss frames while it switches, so no count is asserted)
+    bags = sorted((tmp_path / 'bags' / 'standalone').glob('trial_00*'))
+    rows = [r for r in (load_trial(b).streams.get('frame_timing') for b in bags) if r]
+    shown_rows = [(int(k), st) for r in rows for k, st, a in
+                  zip(r['state_tick'], r['state_stamp_s'], r['state_age_s']) if np.isfinite(a)]
+    assert len(shown_rows) >= 5
+    for tick, stamp in shown_rows:
+        assert stamp == pytest.approx(sent[tick], abs=1e-6)
 
 
 def test_window_without_a_display_is_one_line_naming_the_parameter_and_exit_2(tmp_path,
