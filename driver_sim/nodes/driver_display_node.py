@@ -47,6 +47,9 @@ from driver_sim_msgs.msg import Road, TrialEvent, VehicleState
 #: Every DisplayParams field is a parameter of the node.
 DISPLAY = ParamGroup('display', fields_of(DisplayParams), lambda v: DisplayParams(**v))
 
+#: Callbacks served without waiting before each frame (one each: state, trial, road, timer).
+_READY_PER_FRAME = 4
+
 #: Called after each frame: ``hook(node, record)`` (sound, desk input).
 FrameHook = Callable[['DriverDisplayNode', FrameRecord], None]
 
@@ -93,11 +96,11 @@ class DriverDisplayNode(Node):
         msg = self._road
         if msg is None:
             return
+        road = convert.road_from_msg(msg)
         seed = self._trials.get(msg.trial_index)
-        if seed is None:
-            seed = convert.road_from_msg(msg).metadata.get('seed')
-        self.view.set_road(convert.road_from_msg(msg), msg.trial_index,
-                           None if seed is None else int(seed))
+        if seed is None:                          # standalone: the road's own record
+            seed = road.metadata.get('seed')
+        self.view.set_road(road, msg.trial_index, None if seed is None else int(seed))
 
     def _on_trial(self, msg: TrialEvent) -> None:
         info = convert.trial_from_msg(msg)
@@ -113,7 +116,8 @@ class DriverDisplayNode(Node):
         self.view.on_state(convert.view_state(msg), msg.trial_done)
 
     def spin_frame(self, executor: Any, _nodes: list[Node]) -> None:
-        """One turn of the loop: callbacks until the frame is due, then the frame."""
+        """One turn of the loop: callbacks until the frame is due (and those ready now,
+        when drawing is late), then the frame."""
         if self.aborted is not None:      # drawing stopped: wait for the runner to stop us
             executor.spin_once(timeout_sec=0.1)
             return
@@ -121,6 +125,8 @@ class DriverDisplayNode(Node):
         while now < self._next:
             executor.spin_once(timeout_sec=min(self._next - now, 0.1))
             now = time.monotonic()
+        for _ in range(_READY_PER_FRAME):
+            executor.spin_once(timeout_sec=0.0)
         self._next = max(self._next + self.period_s, now - self.period_s)   # no bursts
         record = self.view.frame(self._now())
         if self.engine is not None:
