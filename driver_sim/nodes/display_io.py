@@ -28,29 +28,16 @@ from driver_sim.display.joystick import (
 from driver_sim.display.session_io import DisplaySession, InputParams
 from driver_sim.display.view import DriverView
 from driver_sim.io.mapping_file import read_mapping
-from driver_sim.io.param_schema import ParamGroup, fields_of
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import declare_group, publisher, subscription
+from driver_sim.nodes.display_params import AUDIO, DESK, INPUT, JOYSTICK, SOUND
 from driver_sim_msgs.msg import LateralError
 
 __all__ = ['AUDIO', 'DESK', 'INPUT', 'JOYSTICK', 'SOUND', 'DisplaySound',
            'HumanInputPublishers', 'desk_input', 'display_session', 'joystick_input',
            'joystick_mapping', 'sound_output']
 
-#: The speed tone and the lane buzzer (``sound.*``): builds a SoundParams.
-SOUND = ParamGroup('sound', fields_of(SoundParams), lambda v: SoundParams(**v),
-                   prefix='sound.')
-#: Where the sound goes (``audio: on|none``, ``audio_block_s``, ``audio_device``).
-AUDIO = ParamGroup('audio', fields_of(AudioOutputParams), lambda v: AudioOutputParams(**v))
-#: Desk mode (``desk.*``): builds a DeskParams.
-DESK = ParamGroup('desk', fields_of(DeskParams), lambda v: DeskParams(**v), prefix='desk.')
-#: A game wheel or joystick (``joystick.*``): builds a JoystickParams.
-JOYSTICK = ParamGroup('joystick', fields_of(JoystickParams), lambda v: JoystickParams(**v),
-                      prefix='joystick.')
-
-#: Which human input the display runs (``input: can|desk|joystick``, ``desk_script``).
-INPUT = ParamGroup('input', fields_of(InputParams), lambda v: InputParams(**v))
-
+# The parameter groups live in nodes.display_params (no rclpy: the node schema reads them).
 
 class HumanInputPublishers:
     """Publish each InputSample as steer_cmd (source HUMAN) and pedals (any thread).

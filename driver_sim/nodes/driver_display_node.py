@@ -31,10 +31,10 @@ from rclpy.node import Node
 from driver_sim.display.params import DisplayParams
 from driver_sim.display.session_io import ABORT_REASONS
 from driver_sim.display.view import DriverView, FrameRecord
-from driver_sim.io.param_schema import ParamGroup, fields_of
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import (
     Diagnostics,
+    RunFilter,
     declare_clock_mode,
     declare_group,
     publisher,
@@ -42,10 +42,8 @@ from driver_sim.nodes.common import (
     subscription,
 )
 from driver_sim.nodes.display_io import display_session
+from driver_sim.nodes.display_params import DISPLAY
 from driver_sim_msgs.msg import Road, TrialEvent, VehicleState
-
-#: Every DisplayParams field is a parameter of the node.
-DISPLAY = ParamGroup('display', fields_of(DisplayParams), lambda v: DisplayParams(**v))
 
 #: Callbacks served without waiting before each frame (one each: state, trial, road, timer).
 _READY_PER_FRAME = 4
@@ -61,6 +59,7 @@ class DriverDisplayNode(Node):
         super().__init__('driver_display')
         mode = declare_clock_mode(self)
         self.params: DisplayParams = declare_group(self, DISPLAY)
+        self._run = RunFilter(self)       # trial events of this run only (run_id)
         self.engine: Any = None
         if self.params.display != 'none':
             from driver_sim.display.engine import Engine  # Panda3D only when drawing
@@ -104,6 +103,8 @@ class DriverDisplayNode(Node):
 
     def _on_trial(self, msg: TrialEvent) -> None:
         info = convert.trial_from_msg(msg)
+        if not self._run.accepts(info):
+            return
         if info.event == 'start':
             self.session.on_start(info.trial_index)
         if info.event == 'start' and self._trials.get(info.trial_index) != info.road_seed:

@@ -116,11 +116,14 @@ class TrialRecorder:
             self.bag.flush()
             self._flushed_ns = dict(self.last_ns)
 
-    def close(self, end: TrialInfo | None = None) -> Path | None:
-        """Finish the open bag, if any; returns its path.
+    def close(self, end: TrialInfo | None = None, *, failed: bool = False) -> Path | None:
+        """Finish the open bag, if any; returns where it is.
 
-        `end`: the trial's end event; its ``outcome`` and ``abort_reason`` go into the bag's
-        trial metadata (``aborted`` when the subject ended the session).
+        A finished trial's bag goes to its name; with `failed` (the trial did not end: a
+        crash, an interrupted run, a write error) it stays under ``<name>.partial`` for
+        salvage, so a re-run finds the name free (`io.bag.BagWriter`). `end`: the trial's
+        end event; its ``outcome`` and ``abort_reason`` go into the bag's trial metadata
+        (``aborted`` when the subject ended the session: the bag is finished and kept).
         """
         if self.bag is None:
             return None
@@ -129,6 +132,12 @@ class TrialRecorder:
             self.trial = dataclasses.replace(self.trial, outcome=end.outcome,
                                              abort_reason=end.abort_reason)
             bag.set_custom_data(TRIAL_METADATA_KEY, self.trial.to_json())
-        bag.close()
-        self.bags_closed.append(bag.path)
-        return bag.path
+        try:
+            path = bag.close(failed=failed)
+        except OSError:
+            if not failed:
+                raise
+            return bag.partial_path     # a full disk: the flushed data is all there is
+        if not failed:
+            self.bags_closed.append(path)
+        return path
