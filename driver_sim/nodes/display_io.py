@@ -60,10 +60,11 @@ class HumanInputPublishers:
         self._pedals.publish(pedals)
 
 
-def desk_input(node: Node) -> DeskInputPublisher:
-    """Declare ``desk.*`` and build desk mode publishing on `node` (call its ``start``)."""
-    params: DeskParams = declare_group(node, DESK)
-    return DeskInputPublisher(params, HumanInputPublishers(node))
+def desk_input(node: Node, params: DeskParams | None = None) -> DeskInputPublisher:
+    """Declare ``desk.*`` (unless `params` were declared already) and build desk mode
+    publishing on `node` (call its ``start``)."""
+    p: DeskParams = params if params is not None else declare_group(node, DESK)
+    return DeskInputPublisher(p, HumanInputPublishers(node))
 
 
 def joystick_mapping(path: str = '') -> JoystickMapping:
@@ -73,10 +74,11 @@ def joystick_mapping(path: str = '') -> JoystickMapping:
     return parse_joystick_mapping(doc, source)
 
 
-def joystick_input(node: Node) -> JoystickInput:
-    """Declare ``joystick.*`` and build the game wheel publishing on `node` (``start``)."""
-    params: JoystickParams = declare_group(node, JOYSTICK)
-    return JoystickInput(joystick_mapping(params.mapping_file), params.rate_hz,
+def joystick_input(node: Node, params: JoystickParams | None = None) -> JoystickInput:
+    """Declare ``joystick.*`` (unless `params` were declared already) and build the game
+    wheel publishing on `node` (``start``)."""
+    p: JoystickParams = params if params is not None else declare_group(node, JOYSTICK)
+    return JoystickInput(joystick_mapping(p.mapping_file), p.rate_hz,
                          HumanInputPublishers(node), on_warning=node.get_logger().warning)
 
 
@@ -135,8 +137,8 @@ class DisplaySound:
 
 def display_session(node: Node, view: DriverView, engine: Any) -> tuple[DisplaySession,
                                                                          list[Any]]:
-    """Declare ``input``, ``desk_script``, ``sound.*``, ``audio*`` (and ``desk.*`` or
-    ``joystick.*`` for that input); start sound (`DisplaySound`) and input; the session
+    """Declare ``input``, ``desk_script``, ``sound.*``, ``audio*``, ``desk.*`` and
+    ``joystick.*``; start sound (`DisplaySound`) and the input; the session
     logic and what to close on the way out (each with ``close`` and ``diagnostics``).
 
     ``input: can`` publishes no ``steer_cmd`` (the CAN bridge does); ``desk`` takes the
@@ -146,16 +148,18 @@ def display_session(node: Node, view: DriverView, engine: Any) -> tuple[DisplayS
     from driver_sim.display.window_events import WindowEvents
 
     inp: InputParams = declare_group(node, INPUT)
+    desk_params: DeskParams = declare_group(node, DESK)     # both declared always (the
+    stick_params: JoystickParams = declare_group(node, JOYSTICK)   # schema); one is used
     sound = DisplaySound(node)
     closers: list[Any] = [sound]
     desk = None
     buttons: tuple[str, ...] = ()
     if inp.input == 'desk':
-        desk = desk_input(node)
+        desk = desk_input(node, desk_params)
         buttons = desk.input.params.buttons
         closers.append(desk)
     elif inp.input == 'joystick':
-        closers.append(joystick_input(node))
+        closers.append(joystick_input(node, stick_params))
     events: Any = None
     if inp.desk_script:
         doc, source = read_mapping(inp.desk_script, what='desk script',
