@@ -20,22 +20,18 @@ starts (`preflight`).
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from driver_sim.display.audio import SoundParams
-from driver_sim.display.audio_output import AUDIO_MODES, AudioOutputParams
-from driver_sim.display.desk_input import DeskParams
-from driver_sim.display.joystick import JoystickParams
-from driver_sim.display.params import DISPLAY_MODES, DisplayParams
-from driver_sim.display.session_io import INPUT_MODES, InputParams, window_unavailable
+from driver_sim.display.audio_output import AUDIO_MODES
+from driver_sim.display.params import DISPLAY_MODES
+from driver_sim.display.session_io import INPUT_MODES, window_unavailable
 from driver_sim.errors import ConfigError
 
 __all__ = ['DISPLAY_KEYS', 'DISPLAY_NODE', 'DisplaySection', 'display_node_parameters',
-           'display_parameter_names', 'display_process', 'display_section', 'preflight']
+           'display_process', 'display_section', 'preflight']
 
 #: The session keys of this hook.
 DISPLAY_KEYS = ('display', 'input', 'audio', 'display_params')
@@ -73,16 +69,6 @@ class DisplaySection:
     def runs_can(self) -> bool:
         """The CAN nodes are started (``input: can``)."""
         return self.input == 'can'
-
-
-def display_parameter_names() -> tuple[str, ...]:
-    """Every driver_display parameter a ``display_params`` file may set."""
-    names = [f.name for cls in (DisplayParams, InputParams, AudioOutputParams)
-             for f in dataclasses.fields(cls)]
-    for prefix, cls in (('sound.', SoundParams), ('desk.', DeskParams),
-                        ('joystick.', JoystickParams)):
-        names += [prefix + f.name for f in dataclasses.fields(cls)]
-    return tuple(n for n in names if n not in ('display', 'input', 'audio'))
 
 
 def display_section(doc: Mapping[str, Any], *, source: str, steering: str,
@@ -143,15 +129,10 @@ def _check_params_file(path: str, source: str) -> None:
         params = params_for(path, DISPLAY_NODE)
     except ConfigError as err:
         raise ConfigError(f'{source}: display_params: {err}') from err
-    valid = display_parameter_names()
-    moved = sorted(set(params) & {'display', 'input', 'audio'})
+    moved = sorted(set(params) & {'display', 'input', 'audio'})   # (keys: the strict loader)
     if moved:
         raise ConfigError(f'{source}: display_params {path} sets {", ".join(moved)}; set '
                           'it in the session file instead')
-    bad = sorted(set(params) - set(valid) - {'use_sim_time', 'clock_mode'})
-    if bad:
-        raise ConfigError(f'{source}: display_params {path}: unknown driver_display '
-                          f'parameter(s) {", ".join(bad)}; valid: {", ".join(valid)}')
 
 
 def preflight(section: DisplaySection) -> None:

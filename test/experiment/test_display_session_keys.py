@@ -87,8 +87,8 @@ def test_display_keys_in_a_virtual_session_are_refused(tmp_path):
 def test_display_params_files_are_checked_by_parameter_name(tmp_path):
     f = tmp_path / 'display.yaml'
     f.write_text('driver_display:\n  ros__parameters:\n    width_px: 800\n    desk.rate_hzz: 1\n')
-    with pytest.raises(ConfigError, match=r'unknown driver_display parameter\(s\) '
-                                          r'desk.rate_hzz; valid: .*desk.rate_hz'):
+    with pytest.raises(ConfigError, match=r"'driver_display': unknown key\(s\) "
+                                          r'desk.rate_hzz; valid keys: .*desk.rate_hz'):
         load_session(_session(tmp_path, f'display_params: {f}\n'))
     f.write_text('driver_display:\n  ros__parameters:\n    input: desk\n')
     with pytest.raises(ConfigError, match=r'sets input; set it in the session file'):
