@@ -17,6 +17,7 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -32,9 +33,16 @@ from rclpy.signals import SignalHandlerOptions
 from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.vehicle_model import VehicleParams
 from driver_sim.errors import ConfigError, DriverSimError
-from driver_sim.io.node_schema import CLOCK_MODE, RUN_ID, undeclared_anywhere
+from driver_sim.io.node_schema import CLOCK_MODE, NODE_SCHEMAS, RUN_ID, undeclared_anywhere
 from driver_sim.io.param_schema import SPEED_CHOICE, VEHICLE, Param, ParamGroup
 from driver_sim.io.params_file import flat_names, load_params
+from driver_sim.sim.realtime import (
+    OFF,
+    REALTIME,
+    GcPacer,
+    RealtimeParams,
+    apply_realtime,
+)
 from driver_sim.topics import topic
 from driver_sim.trial_info import TrialInfo
 
@@ -50,6 +58,8 @@ __all__ = [
     'declare_clock_mode',
     'declare_group',
     'declare_param',
+    'declare_realtime',
+    'is_hot_path',
     'declare_speed_choice',
     'declare_vehicle',
     'make_executor',
@@ -235,7 +245,13 @@ def declare_speed_choice(node: Node) -> SpeedChoiceParams | None:
 
 
 class Diagnostics:
-    """Publishes one DiagnosticStatus for a node on /diagnostics at 1 Hz (wall time)."""
+    """Publishes one DiagnosticStatus for a node on /diagnostics at 1 Hz (wall time).
+
+    `process_values`, when a process sets it (`run_nodes`: its real-time measures and GC
+    timings), adds the same key-values to every status of the process.
+    """
+
+    process_values: Callable[[], dict[str, Any]] | None = None
 
     def __init__(self, node: Node, name: str,
                  values: Callable[[], tuple[int, str, dict[str, Any]]]) -> None:
@@ -246,6 +262,8 @@ class Diagnostics:
     def publish(self) -> None:
         """Publish now (also called on demand, e.g. on a fault)."""
         level, message, values = self._values()
+        if Diagnostics.process_values is not None:
+            values = {**values, **Diagnostics.process_values()}
         msg = DiagnosticArray()
         msg.header.stamp = self._node.get_clock().now().to_msg()
         status = DiagnosticStatus(level=bytes([level]), name=self._name, message=message,
@@ -331,13 +349,56 @@ def check_parameters(node: Node, args: Sequence[str] | None = None) -> None:
                           f'{", ".join(sorted(declared))}')
 
 
-def make_executor() -> rclpy.executors.Executor:
-    """The events executor (2-3x less CPU at 500 Hz, notes section 5), else single-threaded."""
-    try:
-        from rclpy.experimental import EventsExecutor
-    except ImportError:   # older rclpy
-        return rclpy.executors.SingleThreadedExecutor()
-    return EventsExecutor()
+
+def make_executor(kind: str = 'events', *,
+                  context: Context | None = None) -> rclpy.executors.Executor:
+    """The events executor (2-3x less CPU at 500 Hz, notes section 5), else single-threaded.
+
+    `kind` is ``events`` or ``single_threaded`` (`RealtimeParams.executor`); an rclpy
+    without the events executor gives the single-threaded one. `context`: rclpy's default.
+    """
+    if kind == 'events':
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:   # older rclpy
+            return rclpy.executors.SingleThreadedExecutor(context=context)
+        return EventsExecutor(context=context)
+    return rclpy.executors.SingleThreadedExecutor(context=context)
+
+
+def declare_realtime(nodes: Sequence[Node]) -> RealtimeParams:
+    """Declare ``realtime.*`` on each node of a hot-path process; they must agree.
+
+    The measures are the process's (one scheduling, one GC), so the nodes sharing it (the
+    co-located bridge and emulator) must ask for the same; a ``/**:`` section gives them
+    all the same values.
+
+    Raises
+    ------
+    ConfigError
+        If two nodes of the process were given different values.
+    """
+    got = [(n.get_name(), declare_group(n, REALTIME)) for n in nodes]
+    first_name, first = got[0]
+    for name, params in got[1:]:
+        if params != first:
+            raise ConfigError(f'the realtime.* parameters of nodes {first_name!r} and {name!r} '
+                              f'differ ({first} vs {params}); they share one process: give '
+                              'them the same, e.g. in a /**: section')
+    params: RealtimeParams = first
+    return params
+
+
+def is_hot_path(nodes: Sequence[Node]) -> bool:
+    """Some node of the process is on the 500 Hz path (its schema says ``hot_path``)."""
+    return any(NODE_SCHEMAS[n.get_name()].hot_path for n in nodes
+               if n.get_name() in NODE_SCHEMAS)
+
+
+def _in_real_time(nodes: Sequence[Node]) -> bool:
+    """No node of the process runs lock-step (``clock_mode: accelerated``)."""
+    return all(not n.has_parameter('clock_mode')
+               or n.get_parameter('clock_mode').value == 'realtime' for n in nodes)
 
 
 class _OrphanWatch:
@@ -389,6 +450,14 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
     each node's ``close()`` (if any) before destroying it, in reverse order. Exits with 2
     on a DriverSimError (bad configuration), 1 on any other exception.
 
+    A process of the 500 Hz path (a node whose `io.node_schema.NodeSchema` is ``hot_path``:
+    vehicle_dynamics, can_bridge, wheel_emulator) declares the ``realtime.*`` parameters
+    (`driver_sim.sim.realtime.RealtimeParams`) and,
+    unless one of its nodes runs lock-step, applies them once built (real-time scheduling,
+    locked memory, the GIL's switch interval, the GC frozen and collected between
+    callbacks), logging one line per measure (what the OS refused, and what to do) and
+    reporting them on /diagnostics. Other processes keep Python's and the OS's defaults.
+
     Parameters
     ----------
     factories : sequence of callable
@@ -420,10 +489,20 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
     try:
         for factory in factories:
             nodes.append(factory())
-            check_parameters(nodes[-1], args)    # an unknown key: exit 2 at start-up
-        executor = (make_executor if executor is None else executor)()
+        realtime = is_hot_path(nodes)
+        rt = declare_realtime(nodes) if realtime else OFF
+        for node in nodes:
+            check_parameters(node, args)         # an unknown key: exit 2 at start-up
+        executor = executor() if executor is not None else make_executor(rt.executor)
         for node in nodes:
             executor.add_node(node)
+        pacer = GcPacer(0.0)
+        if realtime and _in_real_time(nodes):
+            report = apply_realtime(rt)          # every thread exists now
+            for note in report.notes:
+                nodes[0].get_logger().info(f'realtime: {note}')
+            pacer = GcPacer(rt.gc_period_s)
+            Diagnostics.process_values = lambda: {**report.values(), **pacer.values()}
         if profiler is not None:
             profiler.enable()
         orphan = _OrphanWatch()
@@ -432,6 +511,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
                 executor.spin_once(timeout_sec=0.1)
             else:
                 spin(executor, nodes)
+            pacer.safe_point()                   # between callbacks: the GC's safe point
             if orphan.check():
                 print(f'[{name}] the experiment runner (pid {orphan.parent}) is gone; '
                       'shutting down', file=sys.stderr, flush=True)
