@@ -122,3 +122,22 @@ def test_window_without_a_display_exits_2_naming_display_and_its_options(
     assert 'display: offscreen' in err and 'display: none' in err
     assert not out.exists()          # refused before any node (or the run directory)
     preflight(load_session(_session(tmp_path, 'display: offscreen\n')).display)   # fine
+
+
+def test_the_summary_says_when_the_display_could_not_keep_50_hz():
+    from driver_sim.cli.experiment import _trial_line
+
+    row = {'track': 1, 'speed_mps': 15.0, 'width_m': 3.5, 'mean_speed_mps': 15.0,
+           'rms_steer_deg': 1.0, 'p95_lateral_error_m': 0.2, 'buzzer_time_s': 0.0,
+           'wall_time_s': 9.0, 'bag': 'b', 'outcome': 'completed', 'abort_reason': '',
+           'display': {'level': 1, 'message': 'display runs at 31.0 Hz, below 50 Hz',
+                       'state_age_p95_ms': '41.5'}}
+    line = _trial_line(row)
+    assert 'display: WARNING display runs at 31.0 Hz, below 50 Hz' in line
+    assert 'state age p95 41.5 ms' in line
+    ok = _trial_line({**row, 'display': {'level': 0, 'message': '59.8 Hz',
+                                         'state_age_p95_ms': '18.0'}})
+    assert 'WARNING' not in ok and 'display: 59.8 Hz' in ok
+    aborted = _trial_line({**row, 'outcome': 'aborted', 'abort_reason': 'the subject '
+                           'pressed Esc (trial 0)', 'display': {}})
+    assert 'ABORTED: the subject pressed Esc' in aborted and 'display' not in aborted
