@@ -351,7 +351,7 @@ class ExperimentRunner:
         wall = time.monotonic() - wall0
         display = node.display_status()
         self._say(f'trial {trial.index} done in {wall:.1f} s wall'
-                  + (f'; display {display["message"]}' if display else ''))
+                  + (f'; display: {display["message"]}' if display else ''))
         return TrialOutcome(trial, self._find_bag(trial), wall, display=display)
 
     def _check_one_human_input(self, node: Any) -> bool:
