@@ -320,9 +320,11 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
         the loop, for a node that drives its own loop (the display: render a frame, serve
         the callbacks until the next). It should return within about 0.1 s.
     executor : callable, optional
-        Builds the executor instead of `make_executor` (the display takes a
-        SingleThreadedExecutor: the events executor queues every message of a keep-last-1
-        subscription, so a loop busy drawing fell seconds behind the newest state).
+        Builds the executor instead of `make_executor`. The display takes a
+        SingleThreadedExecutor, which takes from the subscription's keep-last-1 history:
+        with the events executor and a loop that was late drawing, states seconds old were
+        delivered (its event queue held more than one; measured with a loop that then also
+        served no callbacks while late, since fixed). On time, both kept p95 near 30 ms.
     """
     # Our own SIGINT/SIGTERM handling: the events executor's spin() ignores rclpy's
     # handlers (checked on rclpy 7.1.6), so spin_once in a loop that watches a flag.
