@@ -128,7 +128,8 @@ class NodeSchema:
     params : tuple of Param
         Its single parameters (own and common ones).
     lazy_groups : tuple of str
-        Names of groups in ``driver_sim.nodes.can_params`` (imported when needed).
+        Names of groups in ``driver_sim.nodes.can_params``, or ``module:NAME`` (a group, or
+        a tuple of groups, in another module; imported when needed).
     hot_path : bool
         A node of the 500 Hz path: it also declares ``realtime.*``
         (`driver_sim.sim.realtime.REALTIME`, imported when needed: sim is above io).
@@ -144,9 +145,11 @@ class NodeSchema:
     def names(self) -> frozenset[str]:
         """Every parameter name the node declares, rclpy's own included."""
         groups = list(self.groups)
-        if self.lazy_groups:
-            can = importlib.import_module('driver_sim.nodes.can_params')
-            groups += [getattr(can, g) for g in self.lazy_groups]
+        for g in self.lazy_groups:
+            module, _, attr = g.rpartition(':')
+            found = getattr(importlib.import_module(module or 'driver_sim.nodes.can_params'),
+                            attr)
+            groups += list(found) if isinstance(found, tuple) else [found]
         if self.hot_path:
             groups.append(importlib.import_module('driver_sim.sim.realtime').REALTIME)
         return frozenset({*(g.prefix + p.name for g in groups for p in g.params),
@@ -171,6 +174,8 @@ NODE_SCHEMAS: dict[str, NodeSchema] = {s.name: s for s in (
     NodeSchema('can_bridge', (), (RUN_ID,), ('PROTOCOL', 'BUS', 'BRIDGE'), hot_path=True),
     NodeSchema('wheel_emulator', (), (RUN_ID,), ('PROTOCOL', 'BUS', 'EMULATOR', 'DEVICE'),
                hot_path=True),
+    NodeSchema('driver_display', (), (CLOCK_MODE, RUN_ID),
+               ('driver_sim.nodes.display_params:DISPLAY_GROUPS',)),
 )}
 
 

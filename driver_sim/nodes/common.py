@@ -421,7 +421,9 @@ class _OrphanWatch:
         return os.getppid() != self.parent
 
 
-def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> None:
+def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None, *,
+             spin: Callable[[Any, list[Node]], None] | None = None,
+             executor: Callable[[], Any] | None = None) -> None:
     """``main`` of every node (Jazzy form): build, spin, shut down; exit 2 on bad config.
 
     Parameters
@@ -432,12 +434,16 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
         Node name for messages when the node cannot even be built.
     args : list of str, optional
         Command line (``--ros-args ...``).
+    spin, executor : callable, optional
+        See `run_nodes`.
     """
-    run_nodes([factory], name, args)
+    run_nodes([factory], name, args, spin=spin, executor=executor)
 
 
 def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
-              args: list[str] | None = None) -> None:
+              args: list[str] | None = None, *,
+              spin: Callable[[Any, list[Node]], None] | None = None,
+              executor: Callable[[], Any] | None = None) -> None:
     """``main`` of a process with one or more nodes on one executor (STYLE R15).
 
     Builds the nodes in order, spins them until SIGINT/SIGTERM, and on the way out calls
@@ -461,6 +467,16 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
     args : list of str, optional
         Command line (``--ros-args ...``); a ``--params-file`` keyed by node name reaches
         each node.
+    spin : callable, optional
+        ``spin(executor, nodes)`` replaces one ``executor.spin_once(timeout_sec=0.1)`` of
+        the loop, for a node that drives its own loop (the display: render a frame, serve
+        the callbacks until the next). It should return within about 0.1 s.
+    executor : callable, optional
+        Builds the executor instead of `make_executor`. The display takes a
+        SingleThreadedExecutor, which takes from the subscription's keep-last-1 history:
+        with the events executor and a loop that was late drawing, states seconds old were
+        delivered (its event queue held more than one; measured with a loop that then also
+        served no callbacks while late, since fixed). On time, both kept p95 near 30 ms.
     """
     # Our own SIGINT/SIGTERM handling: the events executor's spin() ignores rclpy's
     # handlers (checked on rclpy 7.1.6), so spin_once in a loop that watches a flag.
@@ -479,7 +495,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
         rt = declare_realtime(nodes) if realtime else OFF
         for node in nodes:
             check_parameters(node, args)         # an unknown key: exit 2 at start-up
-        executor = make_executor(rt.executor)
+        executor = executor() if executor is not None else make_executor(rt.executor)
         for node in nodes:
             executor.add_node(node)
         pacer = GcPacer(0.0)
@@ -493,7 +509,10 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
             profiler.enable()
         orphan = _OrphanWatch()
         while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+            if spin is None:
+                executor.spin_once(timeout_sec=0.1)
+            else:
+                spin(executor, nodes)
             pacer.safe_point()                   # between callbacks: the GC's safe point
             if orphan.check():
                 print(f'[{name}] the experiment runner (pid {orphan.parent}) is gone; '

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import struct
 from pathlib import Path
@@ -115,16 +116,22 @@ class TrialRecorder:
             self.bag.flush()
             self._flushed_ns = dict(self.last_ns)
 
-    def close(self, *, failed: bool = False) -> Path | None:
+    def close(self, end: TrialInfo | None = None, *, failed: bool = False) -> Path | None:
         """Finish the open bag, if any; returns where it is.
 
         A finished trial's bag goes to its name; with `failed` (the trial did not end: a
         crash, an interrupted run, a write error) it stays under ``<name>.partial`` for
-        salvage, so a re-run finds the name free (`io.bag.BagWriter`).
+        salvage, so a re-run finds the name free (`io.bag.BagWriter`). `end`: the trial's
+        end event; its ``outcome`` and ``abort_reason`` go into the bag's trial metadata
+        (``aborted`` when the subject ended the session: the bag is finished and kept).
         """
         if self.bag is None:
             return None
         bag, self.bag = self.bag, None
+        if end is not None and end.outcome:
+            self.trial = dataclasses.replace(self.trial, outcome=end.outcome,
+                                             abort_reason=end.abort_reason)
+            bag.set_custom_data(TRIAL_METADATA_KEY, self.trial.to_json())
         try:
             path = bag.close(failed=failed)
         except OSError:

@@ -26,6 +26,7 @@ _DECLARED = textwrap.dedent("""\
     from driver_sim.nodes.can_bridge_emulated_node import VIRTUAL_BUS
     from driver_sim.nodes.can_bridge_node import CanBridgeNode
     from driver_sim.nodes.common import declare_realtime, is_hot_path
+    from driver_sim.nodes.driver_display_node import DriverDisplayNode
     from driver_sim.nodes.lateral_error_node import LateralErrorNode
     from driver_sim.nodes.recorder_node import RecorderNode
     from driver_sim.nodes.road_server_node import RoadServerNode
@@ -35,10 +36,11 @@ _DECLARED = textwrap.dedent("""\
 
     out = tempfile.mkdtemp()
     rclpy.init(args=['--ros-args', '-p', 'model:=G_I', '-p', 'q_y:=0.1', '-p',
-                     'q_theta:=10.0', '-p', 'auto_trial:=false', '-p', f'out_dir:={out}'])
+                     'q_theta:=10.0', '-p', 'auto_trial:=false', '-p', f'out_dir:={out}',
+                     '-p', 'display:=none', '-p', 'audio:=none'])
     factories = [VirtualDriverNode, VehicleDynamicsNode, LateralErrorNode, RecorderNode,
                  RoadServerNode, lambda: CanBridgeNode(bus_defaults=VIRTUAL_BUS),
-                 lambda: WheelEmulatorNode(bus_defaults=VIRTUAL_BUS)]
+                 lambda: WheelEmulatorNode(bus_defaults=VIRTUAL_BUS), DriverDisplayNode]
     declared = {}
     for make in factories:
         node = make()
