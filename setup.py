@@ -56,8 +56,9 @@ setup(
     install_requires=['numpy', 'scipy', 'pyyaml', 'rosbags', 'statsmodels', 'mcap'],
     extras_require={'can': ['python-can', 'cantools'], 'plots': ['matplotlib'],
                     'dask': ['dask[distributed]'],
-                    # display/: the view (Panda3D), sound output, desk mode, game wheels (SDL)
-                    'display': ['panda3d==1.10.16', 'pygame']},
+                    # display/: the view (Panda3D), sound output, desk mode, game wheels
+                    # (SDL), replay video (PyAV)
+                    'display': ['panda3d==1.10.16', 'pygame', 'av==18.1.1']},
     zip_safe=True,
     cmdclass={'build_py': BuildWithInterfaces},
     maintainer='driver_sim developers',

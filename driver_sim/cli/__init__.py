@@ -30,6 +30,7 @@ COMMANDS = {
     'report': ('report', 'figures and an HTML index of a results store'),
     'speed-choice': ('speed_choice', 'fit the chapter-2 speed-choice models to curve trials'),
     'demo': ('demo', 'the main job: run the demo session and summarise it'),
+    'replay': ('replay', "render a recorded trial from the driver's eye to MP4 or PNGs"),
 }
 
 

@@ -46,7 +46,8 @@ def prc_settings(params: DisplayParams) -> str:
     lines = [f'win-size {params.width_px} {params.height_px}', 'aux-display',
              'auto-flip #t', 'audio-library-name null', 'notify-level-x11display fatal',
              'notify-level-device fatal', 'notify-level-display error',
-             'window-title driver_sim', 'show-frame-rate-meter #f', 'framebuffer-multisample 0']
+             'window-title driver_sim', 'show-frame-rate-meter #f', 'framebuffer-multisample 0',
+             'print-pipe-types #f']
     if params.display == 'window':
         lines += ['load-display pandagl', 'window-type onscreen', 'sync-video #t',
                   f'fullscreen {"#t" if params.fullscreen else "#f"}']
@@ -148,6 +149,8 @@ class Engine:
         self.scene: Scene | None = None
         self._chunk_nodes: dict[int, Any] = {}
         self._shown: set[int] = set()
+        self._hud_root: Any = None          # a replay's overlay box (`hud`), built on use
+        self._hud_layout: Any = None
 
     def _cameras(self) -> None:
         from panda3d.core import PerspectiveLens
@@ -325,6 +328,58 @@ class Engine:
             self.overlay.show()
             self.text_node.show()
             self.speedometer.hide()
+
+    def hud(self, text: str | None, layout: Any = None, lamp: bool = False) -> None:
+        """Draw a text box into the frame from the next frame on (a replay's overlay).
+
+        Parameters
+        ----------
+        text : str or None
+            Lines of text; None removes the box.
+        layout : OverlayLayout, optional
+            The box, the line pitch and the lamp size in pixels
+            (`driver_sim.display.replay.overlay_layout`); needed with text.
+        lamp : bool, optional
+            The lamp on the last line's right is red (else dark grey).
+        """
+        if text is None:
+            if self._hud_root is not None:
+                self._hud_root.hide()
+            return
+        assert layout is not None
+        if self._hud_layout != layout:
+            self._hud_build(layout)
+        if text != self._hud_text.getText():
+            self._hud_text.setText(text)
+        self._hud_lamp.setColor(*((0.9, 0.1, 0.1, 1) if lamp else (0.25, 0.25, 0.25, 1)))
+        self._hud_root.show()
+
+    def _hud_build(self, layout: Any) -> None:
+        from panda3d.core import CardMaker, TextNode
+        if self._hud_root is not None:
+            self._hud_root.removeNode()
+        root = self.base.pixel2d.attachNewNode('hud')
+        cm = CardMaker('hud_box')
+        x, y, w, h = layout.x_px, layout.y_px, layout.width_px, layout.height_px
+        cm.setFrame(x, x + w, -(y + h), -y)
+        box = root.attachNewNode(cm.generate())
+        box.setColor(0.05, 0.05, 0.08, 1)
+        box.setBin('fixed', 110)
+        line = layout.line_px
+        self._hud_text = TextNode('hud_text')
+        self._hud_text.setTextColor(1, 1, 1, 1)
+        t = root.attachNewNode(self._hud_text)
+        t.setScale(0.8 * line)
+        tx, ty = layout.text_origin_px()
+        t.setPos(tx, 0, -ty)
+        t.setBin('fixed', 111)
+        side = layout.lamp_px
+        lx, ly = layout.lamp_px_xy()
+        cm = CardMaker('hud_lamp')
+        cm.setFrame(lx, lx + side, -(ly + side), -ly)
+        self._hud_lamp = root.attachNewNode(cm.generate())
+        self._hud_lamp.setBin('fixed', 112)
+        self._hud_root, self._hud_layout = root, layout
 
     def render(self) -> float:
         """Render and present one frame (Panda's task manager steps once); the wall time

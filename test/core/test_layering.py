@@ -41,8 +41,8 @@ LAYERS: dict[str, frozenset[str]] = {
                           'provenance'}),
     'nodes': frozenset({'can', 'core', 'display', 'io', 'sim'}),
     'experiment': frozenset({'can', 'core', 'io', 'nodes', 'provenance'}),
-    'cli': frozenset({'analysis', 'can', 'core', 'experiment', 'identification', 'io',
-                      'offline', 'plotting', 'provenance', 'sim'}),
+    'cli': frozenset({'analysis', 'can', 'core', 'display', 'experiment', 'identification',
+                      'io', 'offline', 'plotting', 'provenance', 'sim'}),
     'plotting': frozenset({'core'}),
     'provenance': frozenset(),
     'trial_info': frozenset(),
@@ -269,7 +269,9 @@ for argv in (
         ['speed-choice', out + '/bag', '--json'],
         ['identify', out + '/bag', '--models', 'G_I', '--delay-s', '0.2', '--store',
          out + '/results.sqlite', '--workers', '1', '--json'],
-        ['results', 'show', '--store', out + '/results.sqlite']):
+        ['results', 'show', '--store', out + '/results.sqlite'],
+        ['replay', out + '/bag', '--frames', out + '/frames', '--end-s', '0.1', '--width',
+         '160', '--height', '90', '--json']):
     code = main(argv)
     assert code == 0, (argv, code)
 print(json.dumps(sorted(set(TRIED))))
@@ -277,10 +279,12 @@ print(json.dumps(sorted(set(TRIED))))
 
 
 def test_offline_commands_run_with_rclpy_and_the_messages_blocked(tmp_path):
-    """gains, road, simulate, bag, speed-choice, identify, results: none needs ROS."""
+    """gains, road, simulate, bag, speed-choice, identify, results, replay: none needs
+    ROS."""
     code = _OFFLINE_SESSION.format(blocked=ROS)
     out = subprocess.run([sys.executable, '-c', code, str(tmp_path)], capture_output=True,
                          text=True, env=_env(), cwd=REPO, timeout=600, check=False)
     assert out.returncode == 0, out.stderr[-3000:]
     assert json.loads(out.stdout.strip().splitlines()[-1]) == []
     assert (tmp_path / 'results.sqlite').exists()
+    assert len(list((tmp_path / 'frames').glob('frame_*.png'))) == 4     # 0.1 s at 30 fps
