@@ -104,10 +104,10 @@ def _check_target(args: argparse.Namespace) -> Path:
         if out.suffix.lower() != '.mp4':
             raise ConfigError(f'--out {out}: only .mp4 is written; name it *.mp4, or give '
                               '--frames DIR for PNGs')
-        if out.exists() and not args.force:
-            raise ConfigError(f'--out {out} exists; give --force to replace it')
         if out.is_dir():
             raise ConfigError(f'--out {out} is a directory; name a .mp4 file')
+        if out.exists() and not args.force:
+            raise ConfigError(f'--out {out} exists; give --force to replace it')
         if not out.parent.is_dir():
             raise ConfigError(f'--out {out}: directory {out.parent} does not exist')
         return out
@@ -122,10 +122,14 @@ def _check_target(args: argparse.Namespace) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     """Read the bag, check everything, then render."""
+    bag = Path(args.bag)
+    if not bag.is_dir():
+        raise ConfigError(f'bag {bag} {"is a file" if bag.exists() else "does not exist"}; '
+                          'give a trial bag directory (the recorder writes one per trial)')
     target = _check_target(args)
     params = ReplayParams(fps_hz=args.fps_hz, start_s=args.start_s, end_s=args.end_s,
                           overlay=args.overlay)
-    data = load_trial(args.bag, topics=('vehicle_state', 'lateral_error'))
+    data = load_trial(bag, topics=('vehicle_state', 'lateral_error'))
     info = data.metadata
     seed = info.road_seed
     if seed is None and data.road is not None and data.road.metadata.get('seed') is not None:

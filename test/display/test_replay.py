@@ -216,14 +216,17 @@ def test_replay_to_mp4_decodes_back_to_the_frames_and_size(bag, pngs, tmp_path):
     assert np.mean(np.abs(video - png)[~same]) > 10.0        # the overlay is drawn
 
 
-@pytest.mark.parametrize('case', ['missing', 'corrupt', 'no_road', 'no_state', 'exists',
-                                  'start', 'suffix', 'odd'])
+@pytest.mark.parametrize('case', ['missing', 'unclosed', 'corrupt', 'no_road', 'no_state',
+                                  'exists', 'start', 'suffix', 'odd'])
 def test_bad_inputs_exit_2_with_one_line_naming_what_to_do(bag, tmp_path, capsys, case):
     from driver_sim.io.bag import read_bag_metadata
     target = ['--out', str(tmp_path / 'v.mp4')]
     src = str(bag)
     if case == 'missing':
-        src, want = str(tmp_path / 'nope'), 'has no metadata.yaml'
+        src, want = str(tmp_path / 'nope'), 'nope does not exist; give a trial bag directory'
+    elif case == 'unclosed':                                 # a killed recorder's bag
+        (tmp_path / 'open').mkdir()
+        src, want = str(tmp_path / 'open'), 'has no metadata.yaml: the recorder did not close'
     elif case == 'corrupt':
         broken = tmp_path / 'broken'
         broken.mkdir()
