@@ -272,3 +272,25 @@ def _copy_without(src: Path, dst: Path, topic: str) -> None:
         if name != topic:
             writer.write(name, t_ns, raw)
     writer.close()
+
+
+def test_the_progress_bar_redraws_one_line_on_a_terminal_and_prints_tenths_elsewhere():
+    import io
+
+    from driver_sim.cli.replay import Progress
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    tty, plain = Tty(), io.StringIO()
+    bar, lines = Progress(50, tty), Progress(50, plain)
+    for k in range(1, 51):
+        bar(k)
+        lines(k)
+    assert tty.getvalue().count('\r') == 50 and tty.getvalue().count('\n') == 1
+    assert tty.getvalue().rstrip('\n').rsplit('\r', 1)[1].startswith('[' + '#' * 30 + '] 50/50')
+    out = plain.getvalue().splitlines()
+    assert '\r' not in plain.getvalue()
+    assert [line.split(' frames')[0] for line in out] == [f'replay: {k}/50' for k in
+                                                           range(5, 51, 5)]
