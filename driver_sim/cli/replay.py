@@ -44,15 +44,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                      help='write numbered PNGs (frame_000000.png, ...) into DIR')
     p.add_argument('--force', action='store_true',
                    help='replace an existing --out, or the PNGs in an existing --frames DIR')
-    p.add_argument('--fps', dest='fps_hz', type=float, default=_REPLAY['fps_hz'].default,
-                   help=_help(_REPLAY['fps_hz']))
-    p.add_argument('--width', dest='width_px', type=int, default=_DISPLAY['width_px'].default,
-                   help=_help(_DISPLAY['width_px']))
-    p.add_argument('--height', dest='height_px', type=int,
-                   default=_DISPLAY['height_px'].default, help=_help(_DISPLAY['height_px']))
-    p.add_argument('--start-s', type=float, default=_REPLAY['start_s'].default,
+    p.add_argument('--fps', dest='fps_hz', metavar='HZ', type=float,
+                   default=_REPLAY['fps_hz'].default, help=_help(_REPLAY['fps_hz']))
+    p.add_argument('--width', dest='width_px', metavar='PX', type=int,
+                   default=_DISPLAY['width_px'].default,
+                   help=f'video width [px] (default {_DISPLAY["width_px"].default})')
+    p.add_argument('--height', dest='height_px', metavar='PX', type=int,
+                   default=_DISPLAY['height_px'].default,
+                   help=f'video height [px] (default {_DISPLAY["height_px"].default})')
+    p.add_argument('--start-s', metavar='S', type=float, default=_REPLAY['start_s'].default,
                    help=_help(_REPLAY['start_s']))
-    p.add_argument('--end-s', type=float, default=_REPLAY['end_s'].default,
+    p.add_argument('--end-s', metavar='S', type=float, default=_REPLAY['end_s'].default,
                    help=_help(_REPLAY['end_s']))
     p.add_argument('--overlay', action='store_true', help=_help(_REPLAY['overlay']))
     p.add_argument('--json', action='store_true', help='one JSON line at the end')

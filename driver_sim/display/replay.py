@@ -68,8 +68,8 @@ class ReplayParams:
     fps_hz: float = param(30.0, unit='Hz', doc='video frames per second', range=(1.0, 240.0))
     start_s: float = param(0.0, unit='s', doc='start, from the first vehicle state',
                            range=(0.0, math.inf))
-    end_s: float = param(math.inf, unit='s', doc='end, from the first vehicle state '
-                         '(default: the last state)', range=(0.0, math.inf))
+    end_s: float = param(math.inf, unit='s', doc='end, from the first vehicle state; '
+                         'default: the last state', range=(0.0, math.inf))
     overlay: bool = param(False, unit='', doc='draw lateral error, steer, buzzer and time')
 
     def __post_init__(self) -> None:
