@@ -128,10 +128,13 @@ def test_the_replay_shows_the_recorded_view_at_the_videos_size():
 def test_the_overlay_draws_inside_its_box_only_and_lights_the_buzzer_lamp(engine):
     track = _straight_track(out_from=10)                     # buzzer on from 0.5 s
     shown = {}
-    for overlay in (False, True):
-        replay = Replay(track, ReplayParams(fps_hz=10.0, end_s=1.0, overlay=overlay),
-                        RENDER_PARAMS)
-        shown[overlay] = list(replay.frames(engine))
+    try:
+        for overlay in (False, True):
+            replay = Replay(track, ReplayParams(fps_hz=10.0, end_s=1.0, overlay=overlay),
+                            RENDER_PARAMS)
+            shown[overlay] = list(replay.frames(engine))
+    finally:
+        engine.hud(None)                                     # the session's engine, shared
     layout = overlay_layout(RENDER_PARAMS.width_px, RENDER_PARAMS.height_px)
     box = layout.contains(shown[True][0].shape)
     for plain, over in zip(shown[False], shown[True]):
@@ -142,7 +145,6 @@ def test_the_overlay_draws_inside_its_box_only_and_lights_the_buzzer_lamp(engine
     before, after = shown[True][0][y, x], shown[True][-1][y, x]
     assert after[0] > 180 and after[1] < 60, after          # red: out of lane
     assert abs(int(before[0]) - int(before[1])) < 10, before  # grey: in the lane
-    engine.hud(None)
 
 
 def test_each_frame_shows_the_speed_interpolated_at_its_time(engine):
