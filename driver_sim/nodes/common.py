@@ -493,6 +493,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
             nodes.append(factory())
         realtime = is_hot_path(nodes)
         rt = declare_realtime(nodes) if realtime else OFF
+        if not _in_real_time(nodes):
+            rt = OFF       # lock-step: every message matters, none of the measures apply
         for node in nodes:
             check_parameters(node, args)         # an unknown key: exit 2 at start-up
         executor = executor() if executor is not None else make_executor(rt.executor)

@@ -75,7 +75,13 @@ class RealtimeParams:
         Automatic collection off; collect at a safe point at most this often [s]. 0 keeps
         automatic (allocation-triggered) collection.
     executor : str
-        rclpy executor, one of `EXECUTORS` (the events executor: less CPU per callback).
+        rclpy executor, one of `EXECUTORS`. ``single_threaded`` by default: rclpy's
+        experimental events executor queues every message of a keep-last subscription
+        (its depth is not honoured), so a process that fell behind works through a
+        backlog of old wheel frames and torque demands: in the CAN torque-step test the
+        vehicle's force feedback then lagged 65-84 ms on a quiet machine and the column
+        guard cut the motor, against 3-5 ms with the single-threaded executor. ``events``
+        costs less CPU per callback (bench/can_latency.py measured with it).
     """
 
     sched_priority: int = param(0, unit='-', doc='SCHED_FIFO priority of every thread '
@@ -89,7 +95,9 @@ class RealtimeParams:
     gc_freeze: bool = param(True, unit='', doc="freeze the start-up's objects (gc.freeze)")
     gc_period_s: float = param(1.0, unit='s', doc='automatic GC off, collect between '
                                'callbacks this often; 0: automatic GC', range=(0.0, 3600.0))
-    executor: str = param('events', unit='', doc='rclpy executor', choices=EXECUTORS)
+    executor: str = param('single_threaded', unit='', doc='rclpy executor (events: '
+                          'less CPU, but it queues every message of a keep-last '
+                          'subscription)', choices=EXECUTORS)
 
     def __post_init__(self) -> None:
         if not 0 <= self.sched_priority <= 99:
@@ -125,7 +133,7 @@ def parse_cpus(text: str) -> frozenset[int]:
 
 #: No measure at all: what a process gets that is not on the 500 Hz path.
 OFF = RealtimeParams(sched_priority=0, lock_memory=False, switch_interval_s=0.0,
-                     gc_freeze=False, gc_period_s=0.0)
+                     gc_freeze=False, gc_period_s=0.0, executor='events')
 
 
 class System:
