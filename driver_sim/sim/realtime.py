@@ -36,6 +36,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 from driver_sim.core.param_meta import param
 from driver_sim.errors import ConfigError
@@ -136,24 +137,20 @@ OFF = RealtimeParams(sched_priority=0, lock_memory=False, switch_interval_s=0.0,
                      gc_freeze=False, gc_period_s=0.0, executor='events')
 
 
-class System:
+class System(Protocol):
     """What `apply_realtime` asks of the operating system (a fake replaces it in tests)."""
 
     def threads(self) -> list[int]:
         """Thread ids of this process."""
-        raise NotImplementedError
 
     def set_fifo(self, tid: int, priority: int) -> None:
         """SCHED_FIFO at `priority` for thread `tid` (OSError if not)."""
-        raise NotImplementedError
 
     def set_affinity(self, tid: int, cpus: frozenset[int]) -> None:
         """Pin thread `tid` to `cpus` (OSError if not)."""
-        raise NotImplementedError
 
     def lock_memory(self) -> None:
         """mlockall current and future pages (OSError if not)."""
-        raise NotImplementedError
 
 
 class OsSystem(System):
