@@ -22,8 +22,9 @@ QoS classes (profiles in `nodes.common`):
 
 Matched streams: a ``stream`` or ``default`` topic is volatile, so a message published
 before a reader has matched its writer is lost to that reader. The table names, for the
-topics an accelerated trial needs whole, which nodes publish them (``publishers``) and which
-subscribe (``subscribers``); `matched_streams` turns that into what each node of a run must
+topics a trial needs whole (the lock-step, and every bag from the trial's start), which
+nodes publish them (``publishers``) and which subscribe (``subscribers``);
+`matched_streams` turns that into what each node of a run, accelerated or real time, must
 see matched before it acknowledges ``ready`` (`nodes.matching`). Latched and ack topics
 need no such wait: late joiners get their history.
 """
@@ -34,8 +35,8 @@ from dataclasses import dataclass
 
 from driver_sim.errors import ConfigError
 
-__all__ = ['MATCHING_NODES', 'QOS_CLASSES', 'RECORDED_TOPICS', 'RUNNER_NODE', 'TOPICS',
-           'StreamNeeds', 'Topic', 'matched_streams', 'topic']
+__all__ = ['HUMAN_SOURCES', 'MATCHING_NODES', 'QOS_CLASSES', 'RECORDED_TOPICS', 'RUNNER_NODE',
+           'TOPICS', 'StreamNeeds', 'Topic', 'matched_streams', 'topic']
 
 QOS_CLASSES = ('stream', 'latched', 'ack', 'default')
 
@@ -60,9 +61,13 @@ class Topic:
     recorded : bool
         The recorder writes it into each trial's bag.
     publishers, subscribers : tuple of str
-        Nodes of an accelerated run between which every message of it must arrive: a
-        trial starts only once each pair of them present in the run is matched (empty:
-        nothing to wait for, e.g. latched topics).
+        Nodes of a run between which every message of it must arrive: a trial starts
+        only once each pair of them present in the run is matched (empty: nothing to wait
+        for, e.g. latched topics).
+    one_publisher : bool
+        The publishers are alternatives (the steering source: the virtual driver, the CAN
+        bridge, or the display's desk/joystick input): of those present in the run, a
+        reader waits for whichever the graph shows, at least one.
     """
 
     name: str
@@ -72,6 +77,7 @@ class Topic:
     recorded: bool = True
     publishers: tuple[str, ...] = ()
     subscribers: tuple[str, ...] = ()
+    one_publisher: bool = False
 
     def __post_init__(self) -> None:
         if self.qos not in QOS_CLASSES:
@@ -82,6 +88,12 @@ class Topic:
 _MSGS = 'driver_sim_msgs/msg/'
 _VEHICLE, _DRIVER = 'vehicle_dynamics', 'virtual_driver'
 _MONITOR, _RECORDER = 'lateral_error_monitor', 'recorder'
+_BRIDGE, _DISPLAY = 'can_bridge', 'driver_display'
+
+#: The human's input nodes: they publish streams the run's readers wait for (the bag must
+#: have them from the start) but acknowledge nothing, so they hold no ``ready`` themselves.
+HUMAN_SOURCES: tuple[str, ...] = (_BRIDGE, _DISPLAY)
+_SOURCES = (_DRIVER, *HUMAN_SOURCES)
 
 #: Every topic, by name. The recorded ones come first, in the order the bags list them.
 TOPICS: dict[str, Topic] = {t.name: t for t in (
@@ -94,11 +106,11 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic('steer_cmd', _MSGS + 'SteerCommand', 'stream',
           'virtual driver: every driver instant (20 Hz); CAN bridge: every wheel frame; '
           'driver_display (input desk|joystick): desk.rate_hz / joystick.rate_hz',
-          publishers=(_DRIVER,), subscribers=(_VEHICLE, _RECORDER)),
+          publishers=_SOURCES, subscribers=(_VEHICLE, _RECORDER), one_publisher=True),
     Topic('pedals', _MSGS + 'Pedals', 'stream',
           'virtual driver in free speed: every driver instant; CAN bridge: every pedal '
           'frame; driver_display (input desk|joystick): with steer_cmd',
-          publishers=(_DRIVER,), subscribers=(_VEHICLE, _RECORDER)),
+          publishers=_SOURCES, subscribers=(_VEHICLE, _RECORDER), one_publisher=True),
     Topic('torque_demand', _MSGS + 'TorqueDemand', 'stream',
           'with every vehicle state, when publish_torque (human steering)',
           publishers=(_VEHICLE,), subscribers=(_RECORDER,)),
@@ -107,9 +119,11 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic('driver_internals', _MSGS + 'DriverInternals', 'stream',
           'every driver instant (virtual driver)', publishers=(_DRIVER,),
           subscribers=(_RECORDER,)),
-    Topic('wheel_state', _MSGS + 'WheelState', 'stream', 'every wheel frame (CAN bridge)'),
+    Topic('wheel_state', _MSGS + 'WheelState', 'stream', 'every wheel frame (CAN bridge)',
+          publishers=(_BRIDGE,), subscribers=(_RECORDER,)),
     Topic('frame_timing', _MSGS + 'FrameTiming', 'stream',
-          'every presented frame (driver_display): state age, frame interval'),
+          'every presented frame (driver_display): state age, frame interval',
+          publishers=(_DISPLAY,), subscribers=(_RECORDER,)),
     Topic('vehicle_pose', 'geometry_msgs/msg/PoseStamped', 'default',
           'pose_rate_hz (visualisation)', publishers=(_VEHICLE,), subscribers=(_RECORDER,)),
     Topic('road_markers', 'visualization_msgs/msg/MarkerArray', 'latched',
@@ -133,10 +147,12 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
           recorded=False),
 )}
 
-#: The nodes named in the publishers/subscribers columns, the runner's own node aside: each
-#: holds its ``ready`` until its streams are matched (parameter ``lockstep_graph``).
+#: The nodes named in the publishers/subscribers columns, the runner's own node and the
+#: human sources aside: each holds its ``ready`` until its streams are matched (parameter
+#: ``lockstep_graph``).
 MATCHING_NODES: tuple[str, ...] = tuple(sorted(
-    {n for t in TOPICS.values() for n in (*t.publishers, *t.subscribers)} - {RUNNER_NODE}))
+    {n for t in TOPICS.values() for n in (*t.publishers, *t.subscribers)}
+    - {RUNNER_NODE, *HUMAN_SOURCES}))
 
 #: The topics of a trial's bag, in bag order.
 RECORDED_TOPICS: tuple[str, ...] = tuple(t.name for t in TOPICS.values() if t.recorded)
@@ -162,10 +178,14 @@ class StreamNeeds:
     writers : dict
         topic -> the run's nodes subscribing to it, for the topics the node publishes (its
         publisher must have matched each of them).
+    any_of : frozenset of str
+        The reader topics whose nodes are alternatives (`Topic.one_publisher`): one of
+        them suffices.
     """
 
     readers: dict[str, tuple[str, ...]]
     writers: dict[str, tuple[str, ...]]
+    any_of: frozenset[str] = frozenset()
 
     def __bool__(self) -> bool:
         return bool(self.readers or self.writers)
@@ -174,12 +194,14 @@ class StreamNeeds:
 def matched_streams(node: str, run_nodes: tuple[str, ...] | list[str]) -> StreamNeeds:
     """The streams `node` must see matched, in a run of `run_nodes` (from the table)."""
     present = set(run_nodes)
-    readers, writers = {}, {}
+    readers, writers, any_of = {}, {}, set()
     for t in TOPICS.values():
         pubs = tuple(n for n in t.publishers if n in present and n != node)
         subs = tuple(n for n in t.subscribers if n in present and n != node)
         if node in t.subscribers and pubs:
             readers[t.name] = pubs
+            if t.one_publisher:
+                any_of.add(t.name)
         if node in t.publishers and subs:
             writers[t.name] = subs
-    return StreamNeeds(readers, writers)
+    return StreamNeeds(readers, writers, frozenset(any_of))

@@ -6,8 +6,10 @@ latched ``trial`` events and watches ``vehicle_state_sampled`` and ``step_ack`` 
 trial is over and its bag is closed. Any node that dies fails the run with its output,
 and every process is stopped whatever happens.
 
-In accelerated runs every node is told the run's nodes (``lockstep_graph``), so that it
-acknowledges ``ready`` only once its lock-step streams are matched (`nodes.matching`). A
+Every node is told the run's nodes (``lockstep_graph``), so that it acknowledges ``ready``
+only once the streams the topic table says it shares with them are matched
+(`nodes.matching`): the lock-step loses no message, and in real time each bag has every
+stream from the trial's start (the recorder waits for the steering source's writer). A
 trial whose simulated time stops advancing for ``stall_timeout_s`` of wall time (a node
 stopped, hung or starved) fails the run naming the node(s) the lock-step waits for, as
 vehicle_dynamics reports them on /diagnostics.
@@ -180,11 +182,11 @@ class ExperimentRunner:
         if human and s.display.runs_can:   # CAN hook: the wheel's nodes (can_session)
             nodes.update(can_node_parameters(s.can))
         nodes.update(shown)           # display hook: the subject's view (display_session)
-        graph = ','.join([*nodes, RUNNER_NODE]) if acc else ''
+        graph = ','.join([*nodes, RUNNER_NODE])
         for name, params in nodes.items():
             params['use_sim_time'] = acc
             params['run_id'] = self.run_id
-            if name in MATCHING_NODES:     # ready only once the lock-step streams match
+            if name in MATCHING_NODES:     # ready only once the table's streams match
                 params['lockstep_graph'] = graph
         return nodes
 

@@ -59,10 +59,10 @@ CLOCK_MODE = _p('clock_mode', 'realtime', 'realtime (a human drives) | accelerat
 #: The run a node belongs to (experiment runner; '' standalone: any trial event is taken).
 RUN_ID = _p('run_id', '', "the experiment run this node belongs to: trial events of "
             "another run are ignored (empty: standalone, take every run's)")
-#: The run's node names (accelerated): ready waits for the lock-step streams to match.
-LOCKSTEP_GRAPH = _p('lockstep_graph', '', 'accelerated runs: the nodes of the run, '
-                    'comma-separated; ready waits until every lock-step stream between '
-                    'them is matched (empty: standalone, no wait)')
+#: The run's node names: ready waits for the table's streams between them to match.
+LOCKSTEP_GRAPH = _p('lockstep_graph', '', 'the nodes of the run (set by the experiment '
+                    'runner), comma-separated; ready waits until every stream the topic '
+                    'table lists between them is matched (empty: standalone, no wait)')
 #: What rclpy declares on every node (Jazzy): accepted in every section.
 ROS_BUILTINS = ('use_sim_time', 'start_type_description_service')
 

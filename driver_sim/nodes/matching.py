@@ -1,12 +1,13 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Hold a node's ``ready`` until its lock-step streams are matched (accelerated runs).
+"""Hold a node's ``ready`` until its streams are matched (every run of the runner).
 
-The lock-step streams are reliable but volatile: a message published before its reader
-has matched the writer is lost to that reader, and the lock-step then waits for ever (or
-a bag lacks the first seconds of a topic). So in a run (parameter ``lockstep_graph``: the
-run's node names, set by the experiment runner) a node acknowledges ``ready`` only once
-every stream the topic table says it shares with another node of the run is matched on
-its side (`topics.matched_streams`, `sim.trial_readiness.unmatched_streams`), and the
+The streams are volatile (reliable in lock-step, best effort in real time): a message
+published before its reader has matched the writer is lost to that reader, and the
+lock-step then waits for ever, or a bag lacks the first seconds of a topic (in real time
+the human's ``steer_cmd``). So in a run (parameter ``lockstep_graph``: the run's node
+names, set by the experiment runner) a node acknowledges ``ready`` only once every stream
+the topic table says it shares with another node of the run is matched on its side
+(`topics.matched_streams`, `sim.trial_readiness.unmatched_streams`), and the
 vehicle starts only once its own publishers are matched too. Both ends of every pair
 check, each by the rmw's matched count (``Publisher.get_subscription_count``,
 ``Subscription.get_publisher_count``, the DDS reader/writer match on rclpy 7.1.6), and

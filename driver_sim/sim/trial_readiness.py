@@ -107,7 +107,8 @@ def unmatched_streams(needs: StreamNeeds, readers: dict[str, EndpointView],
     the expected ones. Counting the graph's endpoints too is what keeps an extra
     participant (``ros2 topic echo``, RViz, a recorder of every topic) from standing in
     for a real consumer that is still unmatched: the count must reach the expected nodes
-    *and* the extras. `readers` and `writers` map topic names of ``needs.readers`` and
+    *and* the extras. Of alternative publishers (``needs.any_of``, the steering source)
+    one listed suffices. `readers` and `writers` map topic names of ``needs.readers`` and
     ``needs.writers`` to what the node sees; a missing topic is unmatched.
     """
     out = []
@@ -118,7 +119,11 @@ def unmatched_streams(needs: StreamNeeds, readers: dict[str, EndpointView],
                 out.append(f'{name} {kind} {", ".join(nodes)} (no endpoint)')
                 continue
             absent = [n for n in nodes if n not in view.graph_nodes]
-            need = max(len(nodes), len(view.graph_nodes))
+            expected = len(nodes)
+            if name in needs.any_of and kind == 'from':    # alternatives: one suffices
+                absent = absent if len(absent) == len(nodes) else []
+                expected = 1
+            need = max(expected, len(view.graph_nodes))
             if absent or view.matched < need:
                 who = f'{", ".join(absent)} not discovered' if absent else \
                     f'{view.matched} of {need} matched'

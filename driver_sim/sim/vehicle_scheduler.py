@@ -31,7 +31,7 @@ from driver_sim.errors import ConfigError
 from driver_sim.io.node_schema import VEHICLE_DYNAMICS
 from driver_sim.sim.lockstep import LockStepGate
 from driver_sim.sim.vehicle_loop import Tick, TrialSetup, VehicleLoop
-from driver_sim.topics import TOPICS, topic
+from driver_sim.topics import HUMAN_SOURCES, TOPICS, topic
 
 __all__ = ['STEER_SOURCES', 'Output', 'SchedulerParams', 'VehicleScheduler']
 
@@ -259,7 +259,7 @@ class VehicleScheduler:
         """Lock-step, a trial running: (node, what) pairs the next step waits for.
 
         The inputs of the current driver instant (the publishers of ``steer_cmd`` and
-        ``pedals`` in the topic table: the virtual driver) and the step acknowledgements
+        ``pedals`` in the topic table but the human sources: the virtual driver) and the step acknowledgements
         of the previous instant. Empty when nothing holds the vehicle (or not lock-step).
         """
         loop = self.loop
@@ -270,6 +270,8 @@ class VehicleScheduler:
         for what in sorted(self._awaiting):
             name = 'steer_cmd' if what == 'steer' else what
             for node in topic(name).publishers:
+                if node in HUMAN_SOURCES:       # real time only: never in a lock-step
+                    continue
                 out.append((node, f'{name} of t = {t_s:.3f} s'))
         n = loop.steps_per_sample
         k = loop.tick_index

@@ -98,6 +98,9 @@ def test_a_desk_session_offscreen_completes_records_frame_timing_and_identifies(
         assert np.all(frames['state_age_s'][shown] > 0.0)
         vs, steer = data.stream('vehicle_state'), data.stream('steer_cmd')
         assert not vs['steer_input_stale'][0]          # started on a live desk input
+        # the recorder matched the display's steer_cmd before the trial began (the topic
+        # table's steering source): CI once had steer_cmd only from t = 1.68 s
+        assert steer['time_s'][0] <= vs['time_s'][0] + 0.1
         assert np.all(steer['source'] == 0)           # SOURCE_HUMAN, from the display
         assert np.mean(steer['stale']) < 0.25          # frames may stall under load
         assert np.ptp(steer['steer_wheel_angle_rad']) > 0.005        # the follower steered

@@ -83,3 +83,43 @@ def test_a_stream_is_matched_only_when_the_count_covers_every_listed_endpoint():
         'vehicle_state from vehicle_dynamics (0 of 1 matched)',)
     assert unmatched_streams(needs, {}, {'lateral_error': _view(1, 'recorder')}) == (
         'vehicle_state from vehicle_dynamics (no endpoint)',)
+
+
+def test_a_human_run_waits_for_its_steering_source_whichever_node_it_is():
+    """Real time: the recorder's bag must have the human's steer_cmd from the trial's start
+    (a desk session's bag once had it only from 1.68 s, after a 1 s warm-up, and could not
+    be identified). The source is one of the virtual driver, the CAN bridge and the
+    display's desk/joystick input; with ``input: can`` the display publishes no steer_cmd,
+    so any one of those in the run suffices, but one must be discovered and matched."""
+    from driver_sim.sim.trial_readiness import unmatched_streams
+    from driver_sim.topics import MATCHING_NODES, matched_streams
+
+    assert 'driver_display' not in MATCHING_NODES and 'can_bridge' not in MATCHING_NODES
+    desk = ('vehicle_dynamics', 'lateral_error_monitor', 'recorder', 'driver_display',
+            'experiment_runner')
+    recorder = matched_streams('recorder', desk)
+    assert recorder.readers['steer_cmd'] == ('driver_display',)
+    assert recorder.readers['frame_timing'] == ('driver_display',)
+    assert 'wheel_state' not in recorder.readers             # no CAN bridge in a desk run
+    seen = {name: _view(1, *nodes) for name, nodes in recorder.readers.items()}
+    assert unmatched_streams(recorder, seen, {}) == ()
+    late = {**seen, 'steer_cmd': _view(0)}                  # the display not yet discovered
+    assert unmatched_streams(recorder, late, {}) == (
+        'steer_cmd from driver_display (driver_display not discovered)',)
+    # input: can -- the bridge is the source; the display (also in the run) publishes none
+    can = matched_streams('recorder', (*desk, 'can_bridge'))
+    assert can.readers['steer_cmd'] == ('can_bridge', 'driver_display')
+    assert can.readers['wheel_state'] == ('can_bridge',)
+    seen = {name: _view(len(nodes), *nodes) for name, nodes in can.readers.items()}
+    seen['steer_cmd'] = seen['pedals'] = _view(1, 'can_bridge')
+    assert unmatched_streams(can, seen, {}) == ()
+    seen['steer_cmd'] = _view(0)                            # neither discovered yet: wait
+    (missing,) = unmatched_streams(can, seen, {})
+    assert missing.startswith('steer_cmd from can_bridge, driver_display (can_bridge, '
+                              'driver_display not discovered)')
+    seen['steer_cmd'] = _view(0, 'can_bridge')               # discovered, not matched
+    assert '0 of 1 matched' in unmatched_streams(can, seen, {})[0]
+    # the vehicle waits for the source too; the writers' side is unchanged (all listed)
+    vehicle = matched_streams('vehicle_dynamics', desk)
+    assert vehicle.readers['steer_cmd'] == ('driver_display',)
+    assert vehicle.writers['vehicle_state'] == ('lateral_error_monitor', 'recorder')
