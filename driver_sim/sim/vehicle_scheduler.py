@@ -259,8 +259,9 @@ class VehicleScheduler:
         """Lock-step, a trial running: (node, what) pairs the next step waits for.
 
         The inputs of the current driver instant (the publishers of ``steer_cmd`` and
-        ``pedals`` in the topic table but the human sources: the virtual driver) and the step acknowledgements
-        of the previous instant. Empty when nothing holds the vehicle (or not lock-step).
+        ``pedals`` in the topic table but the human sources: the virtual driver) and the
+        step acknowledgements of the previous instant. Empty when nothing holds the
+        vehicle (or not lock-step).
         """
         loop = self.loop
         if not self.params.lockstep or loop.trial is None or not loop.running:
