@@ -5,14 +5,13 @@
   only adds overhead, and on a loaded 2-core machine oversubscription makes a dense
   85-state DARE ten times slower (has an effect only before numpy is imported).
 * Nothing may leave this machine: localhost-only DDS discovery with the RTPS ports bound to
-  127.0.0.1 (the runner's Fast DDS profile), a ROS_DOMAIN_ID of this run (node tests claim
-  their own per test), and ROS logs in a temporary directory.
+  127.0.0.1 (the runner's Fast DDS profile), a claimed ROS_DOMAIN_ID of this run, one per
+  xdist worker (node tests claim their own per test), and ROS logs in a temporary directory.
 """
 
 from __future__ import annotations
 
 import os
-import random
 import tempfile
 
 for _name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
@@ -22,5 +21,11 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', os.path.join(
     os.path.dirname(__file__), os.pardir, 'driver_sim', 'experiment', 'dds',
     'fastdds_localhost.xml'))
-os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
+if os.environ.get('PYTEST_XDIST_WORKER') or 'ROS_DOMAIN_ID' not in os.environ:
+    # the domain of the tests that claim none: this process's own, held while it lives
+    # (under xdist each worker has one, from its share: `worker_domains`)
+    from worker_domains import claim_worker_domain
+
+    _RUN_DOMAIN = claim_worker_domain()
+    os.environ['ROS_DOMAIN_ID'] = str(_RUN_DOMAIN.domain_id)
 os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='driver_sim_ros_log_'))

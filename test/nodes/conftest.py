@@ -12,14 +12,13 @@ pytest.importorskip('rclpy')
 pytest.importorskip('driver_sim_msgs.msg')
 
 from ros_helpers import Nodes, Probe  # noqa: E402
-
-from driver_sim.experiment.domains import claim_domain  # noqa: E402
+from worker_domains import claim_worker_domain  # noqa: E402
 
 
 @pytest.fixture
 def domain_id() -> Iterator[int]:
     """A domain held by this test alone (no other test or run on the machine gets it)."""
-    with claim_domain() as claim:
+    with claim_worker_domain() as claim:
         yield claim.domain_id
 
 

@@ -17,8 +17,9 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from worker_domains import claim_worker_domain
 
-from driver_sim.experiment.processes import executable, pick_domain_id
+from driver_sim.experiment.processes import executable
 
 REPO = Path(__file__).resolve().parents[2]
 PARAMS = REPO / 'params'
@@ -28,9 +29,11 @@ def new_domain_id() -> int:
     """A ROS_DOMAIN_ID (1..101) no run on this machine holds now, for a runner that claims it.
 
     LOCALHOST discovery keeps it on this machine; tests that start nodes themselves hold
-    the claim for the whole test (the ``domain_id`` fixture).
+    the claim for the whole test (the ``domain_id`` fixture). From this test worker's
+    share (`worker_domains`): the other worker cannot claim it before the runner does.
     """
-    return pick_domain_id()
+    with claim_worker_domain() as claim:
+        return claim.domain_id
 
 
 class Nodes:
