@@ -72,11 +72,18 @@ def test_road_command_writes_a_readable_file(capsys, tmp_path):
     assert d['name'] == 'curve_180' and out.exists()
 
 
-@pytest.mark.parametrize('command', list(COMMANDS))
-def test_every_command_has_help(command):
-    r = subprocess.run([sys.executable, '-m', 'driver_sim.cli', command, '--help'],
+def test_the_cli_module_runs_and_lists_every_command():
+    r = subprocess.run([sys.executable, '-m', 'driver_sim.cli', '--help'],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and 'usage: driver-sim' in r.stdout
+    assert all(command in r.stdout for command in COMMANDS)
+
+
+@pytest.mark.parametrize('command', list(COMMANDS))
+def test_every_command_has_help(command, capsys):
+    with pytest.raises(SystemExit) as done:      # argparse exits 0 after printing help
+        main([command, '--help'])
+    assert done.value.code == 0 and 'usage: driver-sim' in capsys.readouterr().out
 
 
 @pytest.fixture(scope='module')
