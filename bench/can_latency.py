@@ -41,8 +41,6 @@ import json
 import math
 import os
 import platform
-import signal
-import subprocess
 import sys
 import tempfile
 import threading
@@ -66,9 +64,9 @@ from driver_sim.can.protocol import CanProtocol, load_protocol  # noqa: E402
 from driver_sim.can.watchdog import RollingCounter  # noqa: E402
 from driver_sim.core.road_generators import straight_road  # noqa: E402
 from driver_sim.experiment.processes import (  # noqa: E402
-    executable,
+    ProcessGroup,
+    isolated_env,
     pick_domain_id,
-    use_localhost_dds,
 )
 from driver_sim.nodes import convert  # noqa: E402
 from driver_sim.nodes.can_bridge_node import CanBridgeNode  # noqa: E402
@@ -224,17 +222,12 @@ def run(duration_s: float, warmup_s: float, domain_id: int,
     tmp = Path(tempfile.mkdtemp(prefix='can_latency_'))
     os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',   # this process too
                       ROS_LOG_DIR=str(tmp / 'ros_log'))
-    env = dict(use_localhost_dds(dict(os.environ)), ROS_DOMAIN_ID=str(domain_id))
-    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
-    log = (tmp / 'vehicle_dynamics.log').open('wb')
-    vehicle = subprocess.Popen(
-        [executable('vehicle_dynamics'), '--ros-args', '--params-file',
-         str(REPO / 'params' / 'vehicle.yaml'), '-p', 'steer_source:=human',
-         '-p', 'fixed_speed_mps:=20.0',
-         *(a for p in REALTIME.params for a in (
-             '-p', f'{REALTIME.prefix}{p.name}:={_ros_value(getattr(rt, p.name))}'))],
-        env=env, stdout=log, stderr=subprocess.STDOUT,
-        start_new_session=True)
+    group = ProcessGroup(isolated_env(domain_id, tmp / 'ros_log'), tmp)
+    group.start('vehicle_dynamics', [
+        '--params-file', str(REPO / 'params' / 'vehicle.yaml'), '-p', 'steer_source:=human',
+        '-p', 'fixed_speed_mps:=20.0',
+        *(a for p in REALTIME.params for a in (
+            '-p', f'{REALTIME.prefix}{p.name}:={_ros_value(getattr(rt, p.name))}'))])
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     proto = load_protocol(REPO / 'params' / 'can' / 'sim_wheel.yaml')
@@ -253,7 +246,8 @@ def run(duration_s: float, warmup_s: float, domain_id: int,
                                             vehicle_width_m=2.0, t_s=0.0))
         end = time.monotonic() + 60.0
         while probe.states < 100:
-            if time.monotonic() > end or vehicle.poll() is not None:
+            group.check()                          # exited: NodeCrashedError, its output
+            if time.monotonic() > end:
                 raise RuntimeError('vehicle_dynamics did not start; see '
                                    f'{tmp / "vehicle_dynamics.log"}')
             time.sleep(0.05)
@@ -278,11 +272,7 @@ def run(duration_s: float, warmup_s: float, domain_id: int,
         bridge.destroy_node()
         probe.destroy_node()
         rclpy.try_shutdown(context=context)
-        vehicle.send_signal(signal.SIGINT)
-        try:
-            vehicle.wait(10)
-        except subprocess.TimeoutExpired:
-            vehicle.kill()
+        group.stop()
 
     def delta(key: str) -> int:
         return int(b1[key]) - int(b0[key])

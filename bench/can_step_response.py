@@ -33,8 +33,6 @@ import argparse
 import json
 import os
 import platform
-import signal
-import subprocess
 import sys
 import tempfile
 import threading
@@ -52,7 +50,11 @@ from rclpy.parameter import Parameter  # noqa: E402
 from driver_sim.can.emulator import column_step_response, fit_loop_delay_s  # noqa: E402
 from driver_sim.core.road_generators import straight_road  # noqa: E402
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE  # noqa: E402
-from driver_sim.experiment.processes import executable, pick_domain_id  # noqa: E402
+from driver_sim.experiment.processes import (  # noqa: E402
+    ProcessGroup,
+    isolated_env,
+    pick_domain_id,
+)
 from driver_sim.nodes import convert  # noqa: E402
 from driver_sim.nodes.can_bridge_node import CanBridgeNode  # noqa: E402
 from driver_sim.nodes.common import LATCHED_QOS  # noqa: E402
@@ -128,14 +130,10 @@ def run(attempts: int, domain_id: int) -> dict[str, object]:
     tmp = Path(tempfile.mkdtemp(prefix='can_step_'))
     os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',   # this process too
                       ROS_LOG_DIR=str(tmp / 'ros_log'))
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
-    log = (tmp / 'vehicle_dynamics.log').open('wb')
-    vehicle = subprocess.Popen(
-        [executable('vehicle_dynamics'), '--ros-args', '--params-file',
-         str(REPO / 'params' / 'vehicle.yaml'), '-p', 'steer_source:=human',
-         '-p', 'fixed_speed_mps:=20.0', '-p', 'await_wheel:=false'], env=env, stdout=log,
-        stderr=subprocess.STDOUT, start_new_session=True)
+    group = ProcessGroup(isolated_env(domain_id, tmp / 'ros_log'), tmp)
+    group.start('vehicle_dynamics', [
+        '--params-file', str(REPO / 'params' / 'vehicle.yaml'), '-p', 'steer_source:=human',
+        '-p', 'fixed_speed_mps:=20.0', '-p', 'await_wheel:=false'])
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     node = Node('bench_step', context=context)
@@ -149,11 +147,7 @@ def run(attempts: int, domain_id: int) -> dict[str, object]:
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)
-        vehicle.send_signal(signal.SIGINT)
-        try:
-            vehicle.wait(10)
-        except subprocess.TimeoutExpired:
-            vehicle.kill()
+        group.stop()
     return {'benchmark': 'can_step_response', 'python': platform.python_version(),
             'cpus': os.cpu_count(), 'load_avg_1min': round(os.getloadavg()[0], 2),
             'step_nm': STEP_NM, 'target_rms_err_pct': 6.0, 'attempts': results}
