@@ -51,12 +51,12 @@ $(VENV)/.stamp-package: $(VENV)/.stamp-msgs $(PKG_SRC)
 	rm -rf build/lib build/bdist* driver_sim.egg-info
 	touch $@
 
-# Two pytest-xdist workers (a file per worker at a time, so module fixtures are built once);
-# each claims its own ROS domains (test/worker_domains.py). TEST_WORKERS=0: one process.
+# Two pytest-xdist workers: one runs the node tests (one at a time), the other the rest, a
+# file at a time (test/conftest.py); each claims its own ROS domains. TEST_WORKERS=0: serial.
 TEST_WORKERS ?= 2
 test: setup
 	@mkdir -p $(ROS_LOG_DIR)
-	DRIVER_SIM_RUN_SLOW=1 $(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile test
+	DRIVER_SIM_RUN_SLOW=1 $(PY) -m pytest -n $(TEST_WORKERS) --dist loadgroup test
 
 lint: setup
 	$(VENV)/bin/ruff check driver_sim test bench

@@ -11,7 +11,6 @@ only positive force moves it.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
 
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
 
@@ -88,4 +87,7 @@ def top_speed_mps(params: VehicleParams = DEFAULT_VEHICLE) -> float:
     """
     def net(u: float) -> float:
         return longitudinal_accel_mps2(u, 1.0, params)
+
+    from scipy.optimize import brentq  # on first use: scipy.optimize loads in ~0.4 s
+
     return float(brentq(net, 1.0, 1000.0))

@@ -7,7 +7,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
 
 from driver_sim.core.param_meta import param
 from driver_sim.errors import ConfigError
@@ -110,7 +109,7 @@ def noise_filter(params: NoiseParams, sample_period_s: float,
     if params.colour == 'white':
         return np.array([1.0]), np.array([1.0])
     num, den = noise_filter_m_continuous(params.pole_freq_hz, params.zero_freq_hz)
-    b, a = signal.bilinear(num, den, fs=1.0 / sample_period_s)
+    b, a = _signal().bilinear(num, den, fs=1.0 / sample_period_s)
     return np.asarray(b, dtype=float), np.asarray(a, dtype=float)
 
 
@@ -118,7 +117,7 @@ def _unit_gain_rms(b: FloatArray, a: FloatArray) -> float:
     """RMS of the filter output for unit-variance white input (its H2 norm)."""
     impulse = np.zeros(20000)
     impulse[0] = 1.0
-    h = signal.lfilter(b, a, impulse)
+    h = _signal().lfilter(b, a, impulse)
     return float(np.sqrt(np.sum(h * h)))
 
 
@@ -153,7 +152,7 @@ def driver_noise(n_samples: int, params: NoiseParams, sample_period_s: float,
     e = rng.standard_normal(int(n_samples))
     if params.rms_rad == 0.0 or n_samples == 0:
         return np.zeros(int(n_samples))
-    eta = signal.lfilter(b, a, e)
+    eta = _signal().lfilter(b, a, e)
     if scale == 'sample':
         rms = float(np.sqrt(np.mean(eta * eta)))
         return np.asarray(eta * (params.rms_rad / rms))
@@ -180,9 +179,19 @@ class NoiseGenerator:
                       else params.rms_rad / _unit_gain_rms(self._b, self._a))
         self._rng = rng
         self._zi = np.zeros(max(len(self._a), len(self._b)) - 1)
+        self._lfilter = _signal().lfilter
 
     def next(self) -> float:
         """Return the next noise sample [rad]."""
         e = self._rng.standard_normal()
-        y, self._zi = signal.lfilter(self._b, self._a, [e], zi=self._zi)
+        y, self._zi = self._lfilter(self._b, self._a, [e], zi=self._zi)
         return float(y[0]) * self._gain
+
+
+def _signal():  # type: ignore[no-untyped-def]
+    """``scipy.signal``, imported on first use: it takes ~1.2 s (it loads scipy.stats), and
+    every node process imports this module through the parameter schema."""
+    from scipy import signal
+
+    return signal
+

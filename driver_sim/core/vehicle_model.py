@@ -7,7 +7,6 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 import numpy.typing as npt
-from scipy.linalg import expm
 
 from driver_sim.core.param_meta import param
 from driver_sim.errors import ConfigError
@@ -219,5 +218,8 @@ def discretize_zoh(A: npt.ArrayLike, B: npt.ArrayLike, sample_period_s: float,
     block = np.zeros((n + m, n + m))
     block[:n, :n] = A * sample_period_s
     block[:n, n:] = B * sample_period_s
+    # on first use: scipy.linalg loads in ~0.3 s, and every node imports this module
+    from scipy.linalg import expm
+
     e = expm(block)
     return e[:n, :n], e[:n, n:]

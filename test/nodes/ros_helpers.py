@@ -113,3 +113,40 @@ class Probe:
     def close(self) -> None:
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
+
+
+# -- processes, from /proc (Linux) -----------------------------------------------------------
+def _stat_fields(pid: int | str) -> list[str] | None:
+    """Fields of /proc/<pid>/stat after the command name (state first), None if gone."""
+    try:
+        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+
+
+def child_pids(pid: int) -> list[int]:
+    """The processes whose parent is `pid`."""
+    return [int(d.name) for d in Path('/proc').iterdir()
+            if d.name.isdigit() and (f := _stat_fields(d.name)) and int(f[1]) == pid]
+
+
+def alive_pids(pids: list[int]) -> list[int]:
+    """Those of `pids` still running (zombies count as gone)."""
+    return [p for p in pids if (f := _stat_fields(p)) and f[0] != 'Z']
+
+
+def nodes_started_by(pid: int) -> list[int]:
+    """Live processes started as nodes of a run in process `pid` (their environment has
+    ``DRIVER_SIM_PARENT_PID=<pid>``, `experiment.processes.isolated_env`)."""
+    mark = f'DRIVER_SIM_PARENT_PID={pid}'.encode()
+    found = []
+    for d in Path('/proc').iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            if mark in (d / 'environ').read_bytes().split(b'\0'):
+                found.append(int(d.name))
+        except OSError:
+            continue
+    return alive_pids(found)
+

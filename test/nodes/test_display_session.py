@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_helpers import PARAMS, new_domain_id
+from ros_helpers import PARAMS, new_domain_id, nodes_started_by
 
 from driver_sim.cli import main
 from driver_sim.experiment.runner import EXIT_ABORTED, ExperimentRunner
@@ -63,21 +63,6 @@ trials:
     return session
 
 
-def _our_nodes_alive() -> list[int]:
-    """Pids of processes this test process started as nodes (DRIVER_SIM_PARENT_PID)."""
-    mark = f'DRIVER_SIM_PARENT_PID={os.getpid()}'.encode()
-    alive = []
-    for d in Path('/proc').iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            if mark in (d / 'environ').read_bytes().split(b'\0'):
-                alive.append(int(d.name))
-        except OSError:
-            continue
-    return alive
-
-
 def test_a_desk_session_offscreen_completes_records_frame_timing_and_identifies(tmp_path):
     session = load_session(_files(tmp_path, """\
         follow: {preview_s: 1.2, gain_rad_per_m: 0.3, heading_gain_rad_per_rad: 0.3}
@@ -85,7 +70,7 @@ def test_a_desk_session_offscreen_completes_records_frame_timing_and_identifies(
     runner = ExperimentRunner(session, tmp_path / 'out', domain_id=new_domain_id())
     outcomes = runner.run()
     assert [o.outcome for o in outcomes] == ['completed', 'completed']
-    assert runner.aborted is None and not _our_nodes_alive()
+    assert runner.aborted is None and not nodes_started_by(os.getpid())
     assert runner.steer_publishers == ['driver_display']     # one human input, no CAN node
     assert not any(n.name.startswith('can_') for n in runner.processes.nodes)
     for o in outcomes:
@@ -132,7 +117,7 @@ def test_closing_the_window_mid_trial_aborts_keeps_the_bag_and_stops_every_node(
     assert summary['aborted'] is True and len(summary['trials']) == 1      # trial 1 not run
     row = summary['trials'][0]
     assert row['outcome'] == 'aborted' and 'window was closed' in row['abort_reason']
-    assert not _our_nodes_alive()                       # every node stopped
+    assert not nodes_started_by(os.getpid())                       # every node stopped
     bag = Path(row['bag'])
     meta = read_bag_metadata(bag).trial                 # closed cleanly, readable
     assert meta is not None and meta.outcome == 'aborted'

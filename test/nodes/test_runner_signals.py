@@ -12,36 +12,12 @@ import time
 from pathlib import Path
 
 import pytest
-from ros_helpers import PARAMS, Probe, new_domain_id
+from ros_helpers import PARAMS, Probe, alive_pids, child_pids, new_domain_id
 from rosgraph_msgs.msg import Clock
 
 from driver_sim.io.trial_data import load_trial
 
 pytestmark = pytest.mark.ros
-
-
-def _children(pid: int) -> list[int]:
-    out = []
-    for stat in Path('/proc').glob('[0-9]*/stat'):
-        try:
-            fields = stat.read_text().rsplit(')', 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            out.append(int(stat.parent.name))
-    return out
-
-
-def _alive(pids: list[int]) -> list[int]:
-    alive = []
-    for p in pids:
-        try:
-            state = Path(f'/proc/{p}/stat').read_text().rsplit(')', 1)[1].split()[0]
-        except OSError:
-            continue
-        if state != 'Z':
-            alive.append(p)
-    return alive
 
 
 def _start(tmp: Path) -> tuple[subprocess.Popen[bytes], list[int], Path]:
@@ -75,16 +51,16 @@ def _start(tmp: Path) -> tuple[subprocess.Popen[bytes], list[int], Path]:
             probe.spin_for(0.2)
     finally:
         probe.close()
-    nodes = _alive(_children(runner.pid))
+    nodes = alive_pids(child_pids(runner.pid))
     assert len(nodes) >= 5, nodes            # road, vehicle, monitor, driver, recorder
     return runner, nodes, bag_dir
 
 
 def _wait_gone(pids: list[int], timeout_s: float) -> list[int]:
     deadline = time.monotonic() + timeout_s
-    while _alive(pids) and time.monotonic() < deadline:
+    while alive_pids(pids) and time.monotonic() < deadline:
         time.sleep(0.1)
-    return _alive(pids)
+    return alive_pids(pids)
 
 
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
@@ -109,7 +85,7 @@ def test_nodes_of_a_sigkilled_runner_close_and_exit_by_themselves(tmp_path):
     try:
         assert _wait_gone(nodes, 15.0) == []
     finally:
-        for p in _alive(nodes):                   # never leave our own processes behind
+        for p in alive_pids(nodes):                   # never leave our own processes behind
             os.kill(p, signal.SIGKILL)
     data = load_trial(bag_dir)
     assert data.stream('vehicle_state')['time_s'].size > 100
