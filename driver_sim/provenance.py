@@ -6,7 +6,7 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
-__all__ = ['git_revision']
+__all__ = ['git_revision', 'software_version']
 
 
 def git_revision(repo: Path | None = None) -> str:
@@ -34,3 +34,15 @@ def git_revision(repo: Path | None = None) -> str:
     except (OSError, subprocess.SubprocessError):
         from importlib.metadata import version
         return f'driver_sim-{version("driver_sim")}'
+
+
+def software_version() -> str:
+    """``driver_sim <version> (<git revision>)``: what made a result, and ``--version``."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        v = version('driver_sim')
+    except PackageNotFoundError:
+        v = 'source'
+    return f'driver_sim {v} ({git_revision()})'
+

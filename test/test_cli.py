@@ -150,3 +150,44 @@ def test_offline_free_speed_drive_round_trips_table_2_1(capsys, tmp_path):
     for fit in out['fits']['lct_width']:
         radius = round(float(fit['group'].split('=')[1]))
         assert fit['coefficients']['lct_s'] == pytest.approx(table_2_8[radius], rel=0.25)
+
+
+def test_version_names_the_package_and_its_git_revision(capsys):
+    from driver_sim.provenance import git_revision
+
+    with pytest.raises(SystemExit) as done:
+        main(['--version'])
+    out = capsys.readouterr().out
+    assert done.value.code == 0 and out.startswith('driver_sim ') and git_revision() in out
+
+
+def test_help_shows_the_defaults_it_does_not_already_state(capsys):
+    with pytest.raises(SystemExit):
+        main(['identify', '--help'])
+    text = ' '.join(capsys.readouterr().out.split())       # argparse wraps the lines
+    assert '(default: 2/2)' in text and '(default: results.sqlite)' in text
+    assert '(default: None)' not in text and '(default: False)' not in text
+    assert 'default G_I) (default' not in text             # said once, not twice
+
+
+@pytest.mark.parametrize(('option', 'value', 'message'), [
+    ('--noise-order', '3', "noise order '3' is not nc/na (e.g. 2/2, 4/4), aic, bic or white"),
+    ('--noise-order', '2/x', "noise order '2/x' is not nc/na"),
+    ('--delays', '0.1,abc', "cannot read delays '0.1,abc'"),
+])
+def test_a_bad_identify_option_is_refused_by_the_parser_before_any_job(
+        tmp_path, capsys, option, value, message):
+    """``--noise-order 3`` was once accepted: every job became an error row, exit 0."""
+    store = tmp_path / 'r.sqlite'
+    with pytest.raises(SystemExit) as done:
+        main(['identify', str(tmp_path), option, value, '--store', str(store)])
+    err = capsys.readouterr().err
+    assert done.value.code == 2 and f'argument {option}: ' in err and message in err
+    assert not store.exists()                                # nothing was written
+
+
+def test_noise_orders_are_normalised_once_for_the_jobs_and_the_fit():
+    from driver_sim.offline.batch import parse_noise_order
+
+    assert [parse_noise_order(t) for t in ('2/2', ' 04/4 ', 'AIC', 'bic', 'white')] == [
+        '2/2', '4/4', 'aic', 'bic', 'white']

@@ -12,6 +12,7 @@ import argparse
 import importlib
 import sys
 import warnings
+from typing import Any
 
 from driver_sim.errors import DriverSimError, DriverSimWarning
 
@@ -34,12 +35,50 @@ COMMANDS = {
 }
 
 
+class _HelpFormatter(argparse.HelpFormatter):
+    """Shows each option's default, unless its help says it already or there is none."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ''
+        default = action.default
+        if ('default' in text.lower() or '%(default)' in text or not action.option_strings
+                or default in (None, False, True, argparse.SUPPRESS) or default == []):
+            return text
+        return f'{text} (default: %(default)s)'
+
+
+class _Parser(argparse.ArgumentParser):
+    """driver-sim's parsers, sub-commands' included (argparse makes those of the class of
+    their parent): defaults shown in ``--help``."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault('formatter_class', _HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: the package version and git revision (`provenance.software_version`,
+    what results stores record), found only when asked."""
+
+    def __init__(self, option_strings: list[str], dest: str = argparse.SUPPRESS,
+                 **kwargs: Any) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: Any) -> None:
+        from driver_sim.provenance import software_version
+
+        print(software_version())
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser with every sub-command."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog='driver-sim', description='Driver-in-the-loop simulation and identification of '
         'driver steering (Odhams 2006).')
     parser.add_argument('--debug', action='store_true', help='show tracebacks on errors')
+    parser.add_argument('--version', action=_VersionAction,
+                        help='print the version and git revision, and exit')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
     for name, (module, help_text) in COMMANDS.items():
         mod = importlib.import_module(f'driver_sim.cli.{module}')

@@ -6,15 +6,33 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
 
 from driver_sim.core.driver_model import DRIVER_MODELS, DriverParams
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
+from driver_sim.errors import ConfigError
 from driver_sim.io.params_file import params_for, vehicle_from_mapping
 
-__all__ = ['add_driver_arguments', 'driver_params_from', 'emit', 'load_vehicle', 'to_jsonable']
+_T = TypeVar('_T')
+
+
+def arg_type(parse: Callable[[str], _T]) -> Callable[[str], _T]:
+    """An argparse ``type=`` from a library parser: its ConfigError becomes argparse's
+    error (usage, the message, exit 2) before anything runs."""
+    def convert(text: str) -> _T:
+        try:
+            return parse(text)
+        except ConfigError as err:
+            raise argparse.ArgumentTypeError(str(err)) from None
+
+    convert.__name__ = parse.__name__        # argparse names the type in some messages
+    return convert
+
+__all__ = ['add_driver_arguments', 'arg_type', 'driver_params_from', 'emit', 'load_vehicle',
+           'to_jsonable']
 
 
 def add_driver_arguments(p: argparse.ArgumentParser, *, model_default: str = 'G_I') -> None:

@@ -6,12 +6,18 @@ from __future__ import annotations
 import argparse
 import sys
 
-from driver_sim.cli.common import emit
+from driver_sim.cli.common import arg_type, emit
 from driver_sim.core.driver_model import DRIVER_MODELS, get_driver_model
 from driver_sim.errors import ConfigError
 from driver_sim.io.bag_paths import find_bags
 from driver_sim.io.results_store import ResultsStore
-from driver_sim.offline.batch import make_jobs, parse_delays, run_batch, split_free_speed
+from driver_sim.offline.batch import (
+    make_jobs,
+    parse_delays,
+    parse_noise_order,
+    run_batch,
+    split_free_speed,
+)
 
 __all__ = ['EXIT_ALL_FAILED', 'EXIT_SOME_FAILED', 'add_arguments', 'run']
 
@@ -33,11 +39,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f'comma-separated models ({",".join(DRIVER_MODELS)}; default G_I)')
     g = p.add_mutually_exclusive_group()
     g.add_argument('--delay-s', type=float, default=None, help="fixed tau' [s] (default 0.2)")
-    g.add_argument('--delays', default=None,
+    g.add_argument('--delays', default=None, type=arg_type(parse_delays),
                    help="sweep tau' over a list: 0.1,0.2 or 0.05:0.3:0.05 (section 5.2)")
-    g.add_argument('--search-delays', default=None,
+    g.add_argument('--search-delays', default=None, type=arg_type(parse_delays),
                    help="choose tau' among these by shifting at every point (eq. 4.17)")
-    p.add_argument('--noise-order', default='2/2',
+    p.add_argument('--noise-order', default='2/2', type=arg_type(parse_noise_order),
                    help="noise model H'=C/A order nc/na (2/2, 4/4, 5/5), aic, bic or white")
     p.add_argument('--max-iterations', type=int, default=10,
                    help='model/noise iterations (thesis: 10 in chapter 5)')
@@ -70,9 +76,9 @@ def run(args: argparse.Namespace) -> int:
     sweep = args.delays is not None
     search = args.search_delays is not None
     if sweep:
-        delays = parse_delays(args.delays)
+        delays = args.delays
     elif search:
-        delays = parse_delays(args.search_delays)
+        delays = args.search_delays
     else:
         delays = (0.2 if args.delay_s is None else args.delay_s,)
     found = find_bags(args.bags)

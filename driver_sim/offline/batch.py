@@ -26,10 +26,11 @@ from typing import Any
 from driver_sim.errors import ConfigError, DriverSimError
 from driver_sim.io.bag_paths import storage_files
 from driver_sim.io.results_store import ResultsStore, fit_row
+from driver_sim.provenance import software_version
 from driver_sim.trial_info import TrialInfo
 
-__all__ = ['BatchSummary', 'FitJob', 'bag_fingerprint', 'make_jobs', 'run_batch', 'run_job',
-           'split_free_speed']
+__all__ = ['BatchSummary', 'FitJob', 'bag_fingerprint', 'make_jobs', 'parse_noise_order',
+           'run_batch', 'run_job', 'split_free_speed']
 
 #: Environment for worker processes: one BLAS thread each (the fits are small products).
 SINGLE_THREAD_ENV = {'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1',
@@ -136,10 +137,27 @@ def parse_delays(text: str) -> tuple[float, ...]:
                           '0.05:0.3:0.05') from None
 
 
+def parse_noise_order(text: str) -> str:
+    """Check a noise-model option: ``nc/na`` (e.g. ``2/2``: H' = C/A of orders nc, na),
+    ``aic``/``bic`` (the order chosen by that criterion) or ``white`` (H' = 1).
+
+    Returns the normalised text; ConfigError naming the valid forms otherwise (``3`` was
+    once accepted and turned every job into an error row).
+    """
+    t = str(text).strip().lower()
+    if t in ('aic', 'bic', 'white'):
+        return t
+    nc, slash, na = t.partition('/')
+    if slash and nc.isdigit() and na.isdigit():
+        return f'{int(nc)}/{int(na)}'
+    raise ConfigError(f'noise order {text!r} is not nc/na (e.g. 2/2, 4/4), aic, bic or white')
+
+
 def make_jobs(bags: Sequence[Path], models: Sequence[str], delays_s: Sequence[float], *,
               sweep: bool, search: bool = False, noise_order: str = '2/2',
               max_iterations: int = 10, allow_applied_steer: bool = False) -> list[FitJob]:
     """Jobs for every bag and model; each bag is fingerprinted once."""
+    noise_order = parse_noise_order(noise_order)
     jobs = []
     for bag in bags:
         common = {'noise_order': noise_order, 'max_iterations': max_iterations,
@@ -151,17 +169,6 @@ def make_jobs(bags: Sequence[Path], models: Sequence[str], delays_s: Sequence[fl
             else:
                 jobs.extend(FitJob(str(bag), model, (d,), **common) for d in delays_s)
     return jobs
-
-
-def _software() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    from driver_sim.provenance import git_revision
-    try:
-        v = version('driver_sim')
-    except PackageNotFoundError:
-        v = 'source'
-    return f'driver_sim {v} ({git_revision()})'
 
 
 def _bag_columns(info: TrialInfo | None, job: FitJob) -> dict[str, Any]:
@@ -216,7 +223,7 @@ def run_job(job: FitJob) -> list[dict[str, Any]]:
             else:
                 results = [fit_driver_model(data, job.model, delay_s=job.delays_s[0],
                                             options=options)]
-        software = _software()
+        software = software_version()
         opts = asdict(options) if hasattr(options, '__dataclass_fields__') else {}
         rows = [fit_row(r, job_key=k, bag=_bag_columns(meta, job), delay_mode=job.mode,
                         noise_order=job.noise_order, options=opts, software=software)
