@@ -51,12 +51,12 @@ $(VENV)/.stamp-package: $(VENV)/.stamp-msgs $(PKG_SRC)
 	rm -rf build/lib build/bdist* driver_sim.egg-info
 	touch $@
 
-# Two pytest-xdist workers: one runs the node tests (one at a time), the other the rest, a
+# Two pytest-xdist workers: one runs the node tests (one unit, first), the other the rest, a
 # file at a time (test/conftest.py); each claims its own ROS domains. TEST_WORKERS=0: serial.
 TEST_WORKERS ?= 2
 test: setup
 	@mkdir -p $(ROS_LOG_DIR)
-	DRIVER_SIM_RUN_SLOW=1 $(PY) -m pytest -n $(TEST_WORKERS) --dist loadgroup test
+	DRIVER_SIM_RUN_SLOW=1 $(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile test
 
 lint: setup
 	$(VENV)/bin/ruff check driver_sim test bench

@@ -35,16 +35,44 @@ os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='driver_sim_ros_log
 #: The tests that start node processes run one at a time, on one xdist worker, first: two
 #: of them at once loaded this 2-core machine to 9 and the real-time ones missed their
 #: bounds. Every other file is one unit (module fixtures built once) for the other worker.
-_NODE_TESTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'nodes') + os.sep
+_NODE_TESTS = 'test/nodes/'
 
 
-@pytest.hookimpl(tryfirst=True)
+def _unit(nodeid: str) -> str:
+    """The scheduling unit of a test: ``nodes`` for the node tests, else its file."""
+    path = nodeid.split('::', 1)[0]
+    return 'nodes' if path.startswith(_NODE_TESTS) else path
+
+
+def pytest_xdist_make_scheduler(config: pytest.Config, log: object) -> object | None:
+    """``--dist loadfile`` (``make test``): a file at a time per worker, the node tests
+    all one unit. (xdist 3.8's ``loadgroup`` cannot group on pytest 9: it renames
+    ``item._nodeid``, which pytest 9 no longer has.)"""
+    if config.getvalue('dist') != 'loadfile':
+        return None
+    from xdist.scheduler import LoadScopeScheduling
+
+    class NodeTestsTogether(LoadScopeScheduling):
+        def _split_scope(self, nodeid: str) -> str:
+            return _unit(nodeid)
+
+    return NodeTestsTogether(config, log)
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Under ``--dist loadgroup`` (``make test``): the node tests one group, first; every
-    other file a group of its own."""
-    if getattr(config.option, 'dist', 'no') != 'loadgroup':
-        return
-    items.sort(key=lambda item: not str(item.path).startswith(_NODE_TESTS))   # stable
-    for item in items:
-        nodes = str(item.path).startswith(_NODE_TESTS)
-        item.add_marker(pytest.mark.xdist_group('nodes' if nodes else item.nodeid.split('::')[0]))
+    """On an xdist worker: the node tests first (the longest unit), the rest in order."""
+    if hasattr(config, 'workerinput'):
+        items.sort(key=lambda item: _unit(item.nodeid) != 'nodes')
+
+
+#: Niceness of a worker once it runs other tests than the node tests: the CPU-bound ones
+#: (fits, validation pools) then take only what the node tests' processes leave, so those
+#: see about the machine a user's quiet laptop would give them.
+_NICE_BESIDE_NODE_TESTS = 10
+
+
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    if hasattr(item.config, 'workerinput') and _unit(item.nodeid) != 'nodes':
+        now = os.getpriority(os.PRIO_PROCESS, 0)
+        if now < _NICE_BESIDE_NODE_TESTS:       # once per worker (its pools inherit it)
+            os.setpriority(os.PRIO_PROCESS, 0, _NICE_BESIDE_NODE_TESTS)

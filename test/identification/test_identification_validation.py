@@ -7,10 +7,7 @@ The G_I 50-trial acceptance runs (and 20-trial G_II-G_V checks) are marked slow;
 
 from __future__ import annotations
 
-import contextlib
-import os
 import pickle
-from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -113,21 +110,10 @@ def _cases(kind: str) -> list:
 _RUNS: dict[float, object] = {}
 
 
-@contextlib.contextmanager
-def _trial_map() -> Iterator[Callable[..., Iterator[object]]]:
-    """Two processes; on a pytest-xdist worker (``make test``) plain ``map``: the other
-    worker runs the node tests beside it, on the other core."""
-    if os.environ.get('PYTEST_XDIST_WORKER'):
-        yield map
-        return
-    with ProcessPoolExecutor(2) as ex:
-        yield ex.map
-
-
 def _g_i(speed_mps: float):
     if speed_mps not in _RUNS:
-        with _trial_map() as map_fn:
-            _RUNS[speed_mps] = validate('G_I', speed_mps, 50, 2006, map_fn=map_fn)
+        with ProcessPoolExecutor(2) as ex:
+            _RUNS[speed_mps] = validate('G_I', speed_mps, 50, 2006, map_fn=ex.map)
     return _RUNS[speed_mps]
 
 
@@ -162,7 +148,7 @@ def test_models_ii_to_v_have_less_than_10_percent_bias_over_20_trials(model, spe
     """Table 4.2, G_II-G_V rows: a regression check on 20 trials (a fixed seed: the
     numbers are the same every run); the 50-trial rows are measured by
     bench/validate_identification.py and listed in docs/validation.md."""
-    with _trial_map() as map_fn:
-        r = validate(model, speed_mps, 20, 2006, map_fn=map_fn)
+    with ProcessPoolExecutor(2) as ex:
+        r = validate(model, speed_mps, 20, 2006, map_fn=ex.map)
     for name, value in r.mu_err.items():
         assert abs(value) <= 10.0, name
