@@ -52,6 +52,11 @@ def pytest_xdist_make_scheduler(config: pytest.Config, log: object) -> object | 
         return None
     from xdist.scheduler import LoadScopeScheduling
 
+    # units in collection order, the node tests first (`pytest_collection_modifyitems`);
+    # xdist's default puts the units with the most tests first, and a worker that ran a
+    # file of many parametrised tests before the node tests ran those at niceness 10
+    config.option.loadscopereorder = False
+
     class NodeTestsTogether(LoadScopeScheduling):
         def _split_scope(self, nodeid: str) -> str:
             return _unit(nodeid)
