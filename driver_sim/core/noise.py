@@ -3,7 +3,9 @@
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 import numpy.typing as npt
@@ -188,10 +190,8 @@ class NoiseGenerator:
         return float(y[0]) * self._gain
 
 
-def _signal():  # type: ignore[no-untyped-def]
+def _signal() -> ModuleType:
     """``scipy.signal``, imported on first use: it takes ~1.2 s (it loads scipy.stats), and
     every node process imports this module through the parameter schema."""
-    from scipy import signal
-
-    return signal
+    return importlib.import_module('scipy.signal')
 
