@@ -3,7 +3,8 @@
 
 Topics (relative): sub every ``recorded`` topic of `driver_sim.topics` as raw CDR, with the
 table's QoS (latched ones transient local), ``trial``; pub ``step_ack`` (ready when a bag is
-open, steps in accelerated mode, closed when a bag is finished), ``/diagnostics``. Messages
+open, steps in accelerated mode, closed when a bag is finished), ``/diagnostics`` (with
+``messages_<topic>``: what it has recorded of each topic since it started). Messages
 are logged at their header stamp, so an accelerated run with the same seed gives the same
 bag. The bag is flushed every ``flush_period_s`` (wall time): a SIGKILL loses at most that
 much; SIGINT/SIGTERM close it cleanly. A bag is written as ``<name>.partial/<name>`` and
@@ -68,10 +69,12 @@ class RecorderNode(Node):
         self._matching = StreamMatching(self)
         self._t0_ns, self._acked = 0, -1
         self._counts = {'messages': 0, 'bags': 0, 'flushes': 0}
+        self._per_topic = dict.fromkeys(names, 0)      # since the start, every bag
         self.create_timer(flush, self._flush, clock=WallClock())
         Diagnostics(self, 'recorder', lambda: (
             0, str(self._rec.bag.path if self._rec.bag else 'idle'),
-            {**self._counts, 'foreign_trial_events': self._run.foreign}))
+            {**self._counts, 'foreign_trial_events': self._run.foreign,
+             **{f'messages_{t.lstrip("/")}': n for t, n in self._per_topic.items() if n}}))
         if auto:
             self._open(TrialInfo(session='standalone', trial_index=0,
                                  started_wall=time.strftime('%Y%m%dT%H%M%S')))
@@ -111,6 +114,7 @@ class RecorderNode(Node):
                 self._failed = True
                 raise
             self._counts['messages'] += 1
+            self._per_topic[topic] += 1
             if self._mode == 'accelerated' and topic in ('vehicle_state', 'lateral_error'):
                 self._maybe_ack()
         return write

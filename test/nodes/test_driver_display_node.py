@@ -67,6 +67,15 @@ def test_the_display_renders_offscreen_and_stamps_each_frame_with_the_state_it_s
     status = [s for a in diags for s in a.status if s.name == 'driver_display'][-1]
     keys = {kv.key for kv in status.values}
     assert {'rate_hz', 'state_age_p95_ms', 'frame_interval_p95_ms'} <= keys
+    # a standalone recorder has no run to wait for its streams to match (a run's does,
+    # `nodes.matching`): under load it met the display only after the 40 frames, so wait
+    # until its /diagnostics count some of the display's frames
+    def recorded_frames() -> int:
+        got = [kv.value for a in diags for s in a.status if s.name == 'recorder'
+               for kv in s.values if kv.key == 'messages_frame_timing']
+        return int(got[-1]) if got else 0
+
+    probe.spin_until(lambda: recorded_frames() >= 5, 60.0, 'the recorder recording frames')
     assert nodes.stop('driver_display') == 0
     assert nodes.stop('recorder') == 0                   # the frame timing is in the bag
     # (a standalone recorder opens a bag on the first data and another on the start event;
