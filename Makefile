@@ -51,12 +51,14 @@ $(VENV)/.stamp-package: $(VENV)/.stamp-msgs $(PKG_SRC)
 	rm -rf build/lib build/bdist* driver_sim.egg-info
 	touch $@
 
-# Two pytest-xdist workers: one runs the node tests (one unit, first), the other the rest, a
-# file at a time (test/conftest.py); each claims its own ROS domains. TEST_WORKERS=0: serial.
-TEST_WORKERS ?= 2
+# One process by default. TEST_WORKERS=N: N pytest-xdist workers, the node tests one unit on
+# one worker and the rest a file at a time at niceness 10 (test/conftest.py); on 2 cores the
+# real-time node tests then miss their bounds, and the node unit alone takes ~13 min.
+TEST_WORKERS ?= 0
+XDIST := $(if $(filter-out 0,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist loadfile)
 test: setup
 	@mkdir -p $(ROS_LOG_DIR)
-	DRIVER_SIM_RUN_SLOW=1 $(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile test
+	DRIVER_SIM_RUN_SLOW=1 $(PY) -m pytest $(XDIST) test
 
 lint: setup
 	$(VENV)/bin/ruff check driver_sim test bench
