@@ -13,6 +13,7 @@ import fcntl
 import os
 import random
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 
 from driver_sim.errors import ConfigError, DriverSimError
@@ -99,13 +100,16 @@ def _try(domain_id: int) -> DomainClaim | None:
     return DomainClaim(domain_id, fd)
 
 
-def claim_domain(domain_id: int | None = None) -> DomainClaim:
-    """Claim `domain_id`, or a free random one in 1..101 when None.
+def claim_domain(domain_id: int | None = None, *,
+                 among: Iterable[int] | None = None) -> DomainClaim:
+    """Claim `domain_id`, or a free random one in 1..101 (or of `among`) when None.
 
     Parameters
     ----------
     domain_id : int, optional
         The id wanted; None picks a free one at random.
+    among : iterable of int, optional
+        With no `domain_id`: pick only from these ids (e.g. one test worker's share).
 
     Returns
     -------
@@ -127,11 +131,13 @@ def claim_domain(domain_id: int | None = None) -> DomainClaim:
                 f'(lock {_lock_dir() / f"domain_{domain_id}.lock"}); pick another '
                 '--domain-id or leave it out to get a free one')
         return claim
-    ids = list(range(1, DOMAIN_ID_MAX + 1))
+    ids = (list(range(1, DOMAIN_ID_MAX + 1)) if among is None
+           else [check_domain_id(i) for i in among])
     random.SystemRandom().shuffle(ids)
     for i in ids:
         claim = _try(i)
         if claim is not None:
             return claim
-    raise DomainBusyError(f'every ROS domain 1..{DOMAIN_ID_MAX} is claimed on this machine; '
+    which = f'1..{DOMAIN_ID_MAX}' if among is None else f'of {", ".join(map(str, ids))}'
+    raise DomainBusyError(f'every ROS domain {which} is claimed on this machine; '
                           'wait for other runs to end')

@@ -68,3 +68,19 @@ def test_every_domain_taken_is_a_clear_error() -> None:
     finally:
         for c in claims:
             c.release()
+
+
+def test_a_pick_among_given_ids_takes_only_a_free_one_of_them() -> None:
+    """What each pytest-xdist worker does with its share (test/nodes/worker_domains.py)."""
+    held = claim_domain()
+    with claim_domain() as free:                          # two ids no one else holds
+        ids = [held.domain_id, free.domain_id]
+    try:
+        with claim_domain(among=ids) as claim:
+            assert claim.domain_id == ids[1]              # ids[0] is held: the other one
+            with pytest.raises(DomainBusyError, match=r'every ROS domain of \d+, \d+ is'):
+                claim_domain(among=ids)
+        with pytest.raises(ConfigError, match='102'):
+            claim_domain(among=[102])
+    finally:
+        held.release()

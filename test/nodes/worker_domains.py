@@ -10,34 +10,20 @@ of ``n``) the other worker cannot take it then. Without xdist the share is every
 from __future__ import annotations
 
 import os
-import random
 
-from driver_sim.experiment.domains import (
-    DOMAIN_ID_MAX,
-    DomainBusyError,
-    DomainClaim,
-    claim_domain,
-)
+from driver_sim.experiment.domains import DOMAIN_ID_MAX, DomainClaim, claim_domain
 
 __all__ = ['claim_worker_domain', 'worker_share']
 
 
 def worker_share() -> list[int]:
-    """This worker's domain ids (all of 1..101 outside xdist), shuffled."""
+    """This worker's domain ids (all of 1..101 outside xdist)."""
     worker = os.environ.get('PYTEST_XDIST_WORKER', '')          # 'gw0', 'gw1', ...
     count = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1'))
     k = int(worker[2:]) if worker.startswith('gw') else 0
-    ids = [i for i in range(1, DOMAIN_ID_MAX + 1) if count <= 1 or i % count == k % count]
-    random.SystemRandom().shuffle(ids)
-    return ids
+    return [i for i in range(1, DOMAIN_ID_MAX + 1) if count <= 1 or i % count == k % count]
 
 
 def claim_worker_domain() -> DomainClaim:
-    """Claim a free domain of this worker's share (held until released)."""
-    for i in worker_share():
-        try:
-            return claim_domain(i)
-        except DomainBusyError:
-            continue
-    raise DomainBusyError(f'every ROS domain of this test worker\'s share is claimed '
-                          f'({os.environ.get("PYTEST_XDIST_WORKER", "no xdist")})')
+    """Claim a free domain of this worker's share, at random (held until released)."""
+    return claim_domain(among=worker_share())
