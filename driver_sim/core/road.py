@@ -304,9 +304,10 @@ class Projection:
     road_heading_rad: FloatArray
 
 
-def _nearest_on_segments(road: Road, seg: npt.NDArray[np.intp], qx: float, qy: float,
-                         ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Closest point on each segment in `seg`: (distance^2, s, signed error)."""
+def _nearest_on_segments(road: Road, seg: npt.NDArray[np.intp], qx: float | FloatArray,
+                         qy: float | FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Closest point on each segment in `seg` to the points (qx, qy), broadcast: (distance^2,
+    s, signed error)."""
     s0 = road.s_m[seg]
     L = road.s_m[seg + 1] - s0
     k = road.curvature_1pm[seg]
@@ -334,6 +335,18 @@ def _nearest_on_segments(road: Road, seg: npt.NDArray[np.intp], qx: float, qy: f
     return ex * ex + ey * ey, s0 + t, signed
 
 
+def _window(road: Road, s_hint_m: float, window_m: float) -> tuple[int, int]:
+    """Segments ``lo:hi`` that `project_point` searches around a hint (never empty)."""
+    nseg = road.s_m.size - 1
+    lo = int(np.searchsorted(road.s_m, s_hint_m - window_m, side='right')) - 1
+    hi = int(np.searchsorted(road.s_m, s_hint_m + window_m, side='left'))
+    lo, hi = max(lo, 0), min(max(hi, lo + 1), nseg)
+    if hi <= lo:
+        lo = min(lo, nseg - 1)
+        hi = lo + 1
+    return lo, hi
+
+
 def project_point(road: Road, x_m: float, y_m: float, *, s_hint_m: float | None = None,
                   window_m: float = 60.0) -> Projection:
     """Exact perpendicular foot of one point on the road (Appendix C, any road).
@@ -355,23 +368,23 @@ def project_point(road: Road, x_m: float, y_m: float, *, s_hint_m: float | None 
     Projection
         Scalar arrays (shape ``()``).
     """
-    nseg = road.s_m.size - 1
-    if s_hint_m is None:
-        seg = np.arange(nseg)
-    else:
-        lo = int(np.searchsorted(road.s_m, s_hint_m - window_m, side='right')) - 1
-        hi = int(np.searchsorted(road.s_m, s_hint_m + window_m, side='left'))
-        seg = np.arange(max(lo, 0), min(max(hi, lo + 1), nseg))
-        if seg.size == 0:
-            seg = np.array([min(max(lo, 0), nseg - 1)])
-    d2, s, e = _nearest_on_segments(road, seg, float(x_m), float(y_m))
+    lo, hi = (0, road.s_m.size - 1) if s_hint_m is None else _window(road, s_hint_m, window_m)
+    d2, s, e = _nearest_on_segments(road, np.arange(lo, hi), float(x_m), float(y_m))
     i = int(np.argmin(d2))
     return Projection(np.asarray(s[i]), np.asarray(e[i]), road.heading_at(s[i]))
+
+
+_BLOCK = 128     # points projected at once by project_trajectory
 
 
 def project_trajectory(road: Road, x_m: npt.ArrayLike, y_m: npt.ArrayLike, *,
                        s_start_m: float | None = None, window_m: float = 60.0) -> Projection:
     """Exact perpendicular feet of a trajectory, following it along the road.
+
+    The result is that of `project_point` on each point in turn with the previous foot
+    as its hint, to the bit. It is computed a block of points at a time over the union of
+    their windows; a point whose nearest segment there lies outside its own window (a
+    road passing near itself) and every later point of its block are redone one by one.
 
     Parameters
     ----------
@@ -393,8 +406,34 @@ def project_trajectory(road: Road, x_m: npt.ArrayLike, y_m: npt.ArrayLike, *,
     y = np.asarray(y_m, dtype=float).ravel()
     s_out, e_out = np.empty(x.size), np.empty(x.size)
     hint = s_start_m
-    for i in range(x.size):
-        p = project_point(road, x[i], y[i], s_hint_m=hint, window_m=window_m)
-        s_out[i], e_out[i] = p.s_m, p.lateral_error_m
-        hint = float(p.s_m)
+    i = 0
+    while i < x.size:
+        if hint is None:            # the first point without a hint: a global search
+            p = project_point(road, x[i], y[i])
+            s_out[i], e_out[i] = p.s_m, p.lateral_error_m
+            hint, i = float(p.s_m), i + 1
+            continue
+        j = min(i + _BLOCK, x.size)
+        travel = float(np.sum(np.hypot(np.diff(x[i - 1 if i else 0:j]),
+                                       np.diff(y[i - 1 if i else 0:j]))))
+        lo, _ = _window(road, hint - 2.0 * travel, window_m)
+        _, hi = _window(road, hint + 2.0 * travel, window_m)
+        seg = np.arange(lo, hi)
+        d2, s, e = _nearest_on_segments(road, seg[None, :], x[i:j, None], y[i:j, None])
+        best = np.argmin(d2, axis=1)
+        rows = np.arange(j - i)
+        s_blk, e_blk, seg_blk = s[rows, best], e[rows, best], seg[best]
+        done = j - i
+        for k in range(j - i):      # is each point's answer the one its own window gives?
+            w_lo, w_hi = _window(road, hint, window_m)
+            if not (lo <= w_lo and w_hi <= hi and w_lo <= seg_blk[k] < w_hi):
+                done = k
+                break
+            hint = float(s_blk[k])
+        s_out[i:i + done], e_out[i:i + done] = s_blk[:done], e_blk[:done]
+        i += done
+        if i < j:                   # redo this point alone, then block on from the next
+            p = project_point(road, x[i], y[i], s_hint_m=hint, window_m=window_m)
+            s_out[i], e_out[i] = p.s_m, p.lateral_error_m
+            hint, i = float(p.s_m), i + 1
     return Projection(s_out, e_out, road.heading_at(s_out))

@@ -19,7 +19,7 @@ from driver_sim.core.lateral_error import (
 )
 from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.noise import NoiseParams
-from driver_sim.core.road import Road, project_point
+from driver_sim.core.road import Road, project_point, project_trajectory
 from driver_sim.core.road_generators import RandomRoadParams, curve_180, random_road
 from driver_sim.core.vehicle_dynamics import VehicleIntegrator, initial_state
 from driver_sim.errors import ConfigError, DriverSimWarning
@@ -285,6 +285,29 @@ def test_lane_departure_broadcasts_widths():
     e = np.array([0.3, 0.3, -0.9])
     w = np.array([2.4, 3.2, 3.6])
     assert lane_departure(e, w, 2.0).tolist() == [True, False, True]
+
+
+def test_a_trajectory_beside_a_road_passing_near_itself_keeps_to_its_own_leg():
+    """A hairpin (legs 8 m apart) driven 5 m off the return leg, towards the outward one:
+    each foot stays within the window of the last (the outward leg is nearer but far along
+    the road), exactly as project_point point by point; points 0.5 m apart so that a block of
+    them spans both legs."""
+    s_nodes = np.linspace(0.0, 300.0 + 4.0 * np.pi, 601)
+    heading = np.interp(s_nodes, [0.0, 150.0, 150.0 + 4.0 * np.pi], [0.0, 0.0, np.pi])
+    road = Road(s_nodes, heading, np.full(s_nodes.size, 3.2))
+    s = np.arange(200.0, 290.0, 0.5)
+    x, y = road.position_at(s)
+    y = y - 5.0                              # the return leg runs at y = 8, outward y = 0
+    proj = project_trajectory(road, x, y, s_start_m=200.0)
+    hint = 200.0
+    for k in range(s.size):
+        one = project_point(road, float(x[k]), float(y[k]), s_hint_m=hint)
+        hint = float(one.s_m)
+        assert proj.s_m[k] == one.s_m and proj.lateral_error_m[k] == one.lateral_error_m
+    assert_allclose(proj.s_m, s, atol=1e-9)
+    assert_allclose(proj.lateral_error_m, 5.0, atol=1e-9)
+    assert project_point(road, float(x[-1]), float(y[-1])).lateral_error_m == \
+        pytest.approx(3.0, abs=0.05)         # a global search takes the outward leg
 
 
 def test_trajectory_errors_are_the_pointwise_exact_errors_along_a_run():
