@@ -35,7 +35,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.linalg import solve_discrete_are
 
 from driver_sim.core.driver_model import DriverParams, InternalModel, get_driver_model
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
@@ -193,7 +192,7 @@ def preview_lqr(internal: InternalModel, *, q_y: float, q_theta: float, speed_mp
             A, B, Q = augmented_system(internal, q_y=q_y, q_theta=q_theta,
                                        speed_mps=speed_mps, sample_period_s=sample_period_s,
                                        preview_points=preview_points)
-            P = solve_discrete_are(A, B, Q, R)
+            P = _solve_dare(A, B, Q, R)
             K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)[0]
             return PreviewLqrSolution(K[:n].copy(), K[n:].copy(), P[:n, :n].copy(), solver)
         ut = speed_mps * sample_period_s
@@ -259,7 +258,7 @@ def _small_dare(A: FloatArray, B: FloatArray, Q: FloatArray, r: float) -> FloatA
                     and np.max(np.abs(np.linalg.eigvals(acl))) < 1.0 - 1e-9):
                 return np.asarray(P)
             break
-    return np.asarray(solve_discrete_are(A, B, Q, np.array([[r]])))
+    return np.asarray(_solve_dare(A, B, Q, np.array([[r]])))
 
 
 @dataclass(frozen=True, slots=True)
@@ -383,3 +382,11 @@ def driver_gains(params: DriverParams, speed_mps: float,
             'the preview gains to decay, lengthen preview_time_s', DriverSimWarning,
             stacklevel=2)
     return gains
+
+
+def _solve_dare(A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray) -> FloatArray:
+    """``scipy.linalg.solve_discrete_are``, imported when first needed (a node that never
+    synthesises a controller starts ~0.2 s sooner without scipy.linalg)."""
+    from scipy.linalg import solve_discrete_are
+
+    return np.asarray(solve_discrete_are(A, B, Q, R))

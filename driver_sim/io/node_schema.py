@@ -24,8 +24,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from driver_sim.core.param_meta import ParamMeta
-from driver_sim.io.bag import TOPIC_TYPES
 from driver_sim.io.param_schema import DRIVER, ROAD, SPEED_CHOICE, VEHICLE, Param, ParamGroup
+from driver_sim.topics import RECORDED_TOPICS
 
 __all__ = [
     'CLOCK_MODE',
@@ -72,7 +72,7 @@ RECORDER = _table(
     _p('storage', 'mcap', 'bag storage', choices=('mcap', 'sqlite3')),
     _p('flush_period_s', 0.5, 'flush (kill safety) period, wall time', unit='s',
        range=(0.05, 60.0)),
-    _p('topics', ','.join(TOPIC_TYPES), 'comma-separated topics to record'),
+    _p('topics', ','.join(RECORDED_TOPICS), 'comma-separated topics to record'),
     _p('ack_every_ticks', 25, 'acknowledge every N ticks', unit='-', range=(1, 100000)),
     _p('rate_hz', 500.0, 'vehicle rate', unit='Hz', range=(1.0, 5000.0)),
     _p('auto_trial', True, 'open a bag at start (standalone use)'))
