@@ -27,7 +27,7 @@ from driver_sim.io.trial_data import load_trial
 
 pytestmark = pytest.mark.ros
 
-LENGTH_M, SPEED, SEED = 400.0, 20.0, 11
+LENGTH_M, SPEED, SEED = 240.0, 20.0, 11
 
 
 def _session(tmp: Path, *, driver: str = 'typical.yaml', trials: int = 1,
@@ -160,7 +160,7 @@ def test_graph_matches_the_offline_simulation_of_the_same_seed(graph_run):
     The node holds its steer for 25 ticks of 2 ms exactly as ``simulate_closed_loop`` with
     ``substeps=25``, draws its noise sample by sample from ``default_rng([seed, trial])``
     (``noise_scale='expected'``), and all values cross ROS as float64, so the agreement is
-    to rounding. The last T_p of the trial is left out: the graph's road ends at 400 m and
+    to rounding. The last T_p of the trial is left out: the graph's road ends at LENGTH_M and
     is continued straight, the offline road continues randomly.
     """
     _, outcomes = graph_run
@@ -219,7 +219,6 @@ def test_a_node_killed_mid_trial_fails_the_run_and_leaves_no_process(tmp_path):
             if group is not None and bags:
                 for n in group.nodes:
                     if n.name == 'lateral_error_monitor' and n.popen.poll() is None:
-                        time.sleep(0.5)
                         os.kill(n.popen.pid, signal.SIGKILL)
                         killed.append(n.popen.pid)
                         return

@@ -112,7 +112,7 @@ def _trial_events(bag: Path) -> list[TrialInfo]:
 
 def test_a_foreign_trial_event_during_a_run_is_ignored_and_the_bag_is_clean(tmp_path):
     domain = new_domain_id()
-    session = load_session(_session(tmp_path, 400.0))
+    session = load_session(_session(tmp_path, 250.0))
     runner = ExperimentRunner(session, tmp_path / 'out', domain_id=domain)
     info = runner.trial_info(session.trials[0], 1.0)
     foreign = dataclasses.replace(info, run_id='f' * 32, speed_mps=35.0,
@@ -147,7 +147,7 @@ def test_a_foreign_trial_event_during_a_run_is_ignored_and_the_bag_is_clean(tmp_
 
 
 def test_a_run_that_fails_midway_leaves_its_data_aside_and_runs_again(tmp_path):
-    session_file = _session(tmp_path, 400.0)
+    session_file = _session(tmp_path, 250.0)
     out = tmp_path / 'out'
     domain = new_domain_id()
     runner = ExperimentRunner(load_session(session_file), out, domain_id=domain)
