@@ -14,7 +14,7 @@ REQS := requirements/ros.txt requirements/rosidl-build.txt requirements/core.txt
 MSG_SRC := $(wildcard msg_defs/msg/*.msg msg_defs/srv/*.srv) msg_defs/CMakeLists.txt \
            msg_defs/package.xml cmake/fix_ros_wheel_includes.cmake
 PKG_SRC := $(shell find driver_sim -name '*.py' -o -name py.typed) $(wildcard params/*.* \
-           params/*/*.*) setup.py setup.cfg package.xml resource/driver_sim
+           params/*/*.* launch/*.py) setup.py setup.cfg package.xml resource/driver_sim
 
 # Nothing may leave this machine: localhost-only discovery, a private domain, logs in /tmp.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
@@ -48,7 +48,7 @@ $(VENV)/.stamp-msgs: $(VENV)/.stamp-deps $(MSG_SRC)
 
 $(VENV)/.stamp-package: $(VENV)/.stamp-msgs $(PKG_SRC)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --force-reinstall . $(PIP_QUIET)
-	rm -rf build/lib build/bdist* driver_sim.egg-info
+	rm -rf build/lib build/bdist* build/ros2_run driver_sim.egg-info
 	touch $@
 
 # One process by default. TEST_WORKERS=N: N pytest-xdist workers, the node tests one unit on

@@ -1,7 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """ament_python package: `pip install .` (no ROS needed) or `colcon build`."""
 
+import runpy
 import shutil
+import sys
 from glob import glob
 from pathlib import Path
 
@@ -10,17 +12,8 @@ from setuptools.command.build_py import build_py
 
 PACKAGE = 'driver_sim'
 
-NODES = {
-    'road_server': 'driver_sim.nodes.road_server_node:main',
-    'vehicle_dynamics': 'driver_sim.nodes.vehicle_dynamics_node:main',
-    'lateral_error_monitor': 'driver_sim.nodes.lateral_error_node:main',
-    'virtual_driver': 'driver_sim.nodes.virtual_driver_node:main',
-    'recorder': 'driver_sim.nodes.recorder_node:main',
-    'can_bridge': 'driver_sim.nodes.can_bridge_node:main',
-    'wheel_emulator': 'driver_sim.nodes.wheel_emulator_node:main',
-    'can_bridge_emulated': 'driver_sim.nodes.can_bridge_emulated_node:main',
-    'driver_display': 'driver_sim.nodes.driver_display_node:main',
-}
+# the node executables: one table, read without importing the package
+NODES = runpy.run_path(str(Path(__file__).parent / PACKAGE / 'executables.py'))['NODES']
 
 
 class BuildWithInterfaces(build_py):
@@ -34,10 +27,31 @@ class BuildWithInterfaces(build_py):
             shutil.copytree(Path('msg_defs') / sub, target / sub)
 
 
+def _ros2_run_wrappers():
+    """The pip/venv layout's ``lib/driver_sim/<node>``, where ``ros2 run`` looks: each execs
+    the console script pip puts in ``<prefix>/bin``. Only in wheels: a colcon build installs
+    the entry points in lib/driver_sim itself (setup.cfg)."""
+    if not {'bdist_wheel', 'editable_wheel'} & set(sys.argv):
+        return []
+    out = Path('build') / 'ros2_run'
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    for name in NODES:
+        path = out / name
+        path.write_text('#!/bin/sh\n# `ros2 run driver_sim %s` in a pip/venv install: the '
+                        'console script in <prefix>/bin\nexec "$(dirname "$0")/../../bin/%s" '
+                        '"$@"\n' % (name, name))
+        path.chmod(0o755)
+        files.append(str(path))
+    return [('lib/' + PACKAGE, files)]
+
+
 def _data_files():
     files = [
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/launch', sorted(glob('launch/*.launch.py'))),
+        *_ros2_run_wrappers(),
     ]
     for sub in ('', '/drivers', '/experiments', '/roads', '/can'):
         found = sorted(glob('params' + sub + '/*.*'))

@@ -16,8 +16,8 @@ from pathlib import Path
 
 from driver_sim.errors import DriverSimError, NodeCrashedError
 
-__all__ = ['DDS_PROFILE', 'NodeProcess', 'ProcessGroup', 'isolated_env', 'pick_domain_id',
-           'use_localhost_dds']
+__all__ = ['DDS_PROFILE', 'NodeProcess', 'ProcessGroup', 'executable', 'isolated_env',
+           'node_dirs', 'pick_domain_id', 'use_localhost_dds']
 
 #: Fast DDS profile of every process of a run: RTPS ports bound to 127.0.0.1 only.
 DDS_PROFILE = Path(__file__).with_name('dds') / 'fastdds_localhost.xml'
@@ -57,14 +57,37 @@ def isolated_env(domain_id: int, log_dir: Path) -> dict[str, str]:
     return env
 
 
+def node_dirs() -> list[Path]:
+    """Where node executables are looked for, in order.
+
+    First ``<prefix>/lib/driver_sim`` of the ament index's driver_sim (the first prefix of
+    ``AMENT_PREFIX_PATH`` that has it): where ``ros2 run driver_sim <node>`` looks, the
+    entry points of a colcon install or the wrappers of the pip/venv layout. Then this
+    environment's console scripts (``pip install .``, with or without an ament index).
+    """
+    dirs = []
+    try:
+        from ament_index_python.packages import get_package_prefix
+
+        dirs.append(Path(get_package_prefix('driver_sim')) / 'lib' / 'driver_sim')
+    except (ImportError, LookupError, OSError):    # no index, or driver_sim not in it
+        pass
+    for d in (Path(sysconfig.get_path('scripts')), Path(sys.executable).parent):
+        if d not in dirs:
+            dirs.append(d)
+    return dirs
+
+
 def executable(name: str) -> str:
-    """Path of a console script of this environment (``pip install .`` layout)."""
-    for d in (sysconfig.get_path('scripts'), str(Path(sys.executable).parent)):
-        p = Path(d) / name
-        if p.exists():
+    """Path of the node executable `name` (the first of `node_dirs` that has it)."""
+    dirs = node_dirs()
+    for d in dirs:
+        p = d / name
+        if p.is_file() and os.access(p, os.X_OK):
             return str(p)
-    raise DriverSimError(f'executable {name!r} not found next to {sys.executable}; run '
-                         '`make setup` (or `pip install .`)')
+    raise DriverSimError(f'node executable {name!r} not found in {", ".join(map(str, dirs))}'
+                         '; run `make setup` (or `pip install .`), or source the colcon '
+                         'install (AMENT_PREFIX_PATH)')
 
 
 @dataclass

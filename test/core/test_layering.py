@@ -47,6 +47,7 @@ LAYERS: dict[str, frozenset[str]] = {
     'provenance': frozenset(),
     'trial_info': frozenset(),
     'topics': frozenset(),
+    'executables': frozenset(),
     'errors': frozenset(),
 }
 
@@ -70,6 +71,7 @@ FORBIDDEN: dict[str, tuple[str, ...]] = {
     'errors': ROS + NUMERICS_ONLY,
     'trial_info': ROS + NUMERICS_ONLY,
     'topics': ROS + NUMERICS_ONLY,
+    'executables': ROS + NUMERICS_ONLY,
     'cli': ROS,
 }
 #: The only modules outside nodes/ that talk ROS: the experiment runner (rclpy, started
