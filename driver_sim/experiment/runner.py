@@ -200,11 +200,14 @@ class ExperimentRunner:
             every -= 1
         return every
 
-    def _write_params(self) -> dict[str, Path]:
+    def write_params(self, parameters: dict[str, dict[str, Any]] | None = None,
+                     ) -> dict[str, Path]:
+        """Write each node's parameter file (`parameters`, default `node_parameters`) under
+        ``<run dir>/params``; node -> path."""
         pdir = self.run_dir / 'params'
         pdir.mkdir(parents=True, exist_ok=True)
         files = {}
-        for node, params in self.node_parameters().items():
+        for node, params in (parameters or self.node_parameters()).items():
             files[node] = pdir / f'{node}.yaml'
             files[node].write_text(yaml.safe_dump({node: {'ros__parameters': params}}))
         return files
@@ -254,7 +257,7 @@ class ExperimentRunner:
         assert self.domain_id is not None
         use_localhost_dds(os.environ)      # this process's participant too, before init
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        files = self._write_params()
+        files = self.write_params()
         log_dir = self.run_dir / 'logs'
         group = ProcessGroup(isolated_env(self.domain_id, log_dir / 'ros'), log_dir)
         self.processes = group
@@ -296,13 +299,16 @@ class ExperimentRunner:
                 self._say(f'nodes exited with non-zero codes: {bad}')
         return outcomes
 
-    def _start_nodes(self, group: ProcessGroup, files: dict[str, Path]) -> None:
+    def node_commands(self, files: dict[str, Path]) -> list[tuple[str, list[str]]]:
+        """(executable, ros-args) of every node, in start order, given their written
+        parameter files (`write_params`): what the runner starts, and the launch file."""
         s = self.session
         files = dict(files)
         human = s.steering == 'human'
         can_starts = (can_processes(s.can, files, vehicle=s.vehicle, driver=s.driver)
                       if human and s.display.runs_can else [])   # CAN hook: takes its files
         can_starts += display_process(s.display, files)           # display hook: its file
+        commands = []
         for name, path in files.items():
             extra: list[str] = []
             if name in ('vehicle_dynamics', 'virtual_driver', 'lateral_error_monitor'):
@@ -311,8 +317,11 @@ class ExperimentRunner:
                 extra += ['--params-file', s.driver]
                 if s.speed_choice:
                     extra += ['--params-file', s.speed_choice]
-            group.start(name, [*extra, '--params-file', str(path)])
-        for exe, args in can_starts:
+            commands.append((name, [*extra, '--params-file', str(path)]))
+        return commands + can_starts
+
+    def _start_nodes(self, group: ProcessGroup, files: dict[str, Path]) -> None:
+        for exe, args in self.node_commands(files):
             group.start(exe, args)
 
     def _run_trial(self, node: Any, group: ProcessGroup, trial: Trial,
