@@ -26,7 +26,6 @@ from rclpy.qos import (
     HistoryPolicy,
     QoSProfile,
     ReliabilityPolicy,
-    qos_profile_sensor_data,
 )
 from rclpy.signals import SignalHandlerOptions
 
@@ -43,7 +42,7 @@ from driver_sim.sim.realtime import (
     RealtimeParams,
     apply_realtime,
 )
-from driver_sim.topics import topic
+from driver_sim.topics import qos_spec, topic
 from driver_sim.trial_info import TrialInfo
 
 __all__ = [
@@ -75,27 +74,29 @@ __all__ = [
 CLOCK_MODES = ('realtime', 'accelerated')
 ACK_TOPIC = topic('step_ack').name
 
+def _profile(qos_class: str, clock_mode: str = 'realtime') -> QoSProfile:
+    """The rclpy QoSProfile of the table's `driver_sim.topics.qos_spec` (keep last)."""
+    spec = qos_spec(qos_class, clock_mode)
+    return QoSProfile(
+        depth=spec.depth, history=HistoryPolicy.KEEP_LAST,
+        reliability=(ReliabilityPolicy.RELIABLE if spec.reliability == 'reliable'
+                     else ReliabilityPolicy.BEST_EFFORT),
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == 'transient_local'
+                    else DurabilityPolicy.VOLATILE))
+
+
 #: Road geometry, trial events: reliable, and late joiners get the last one.
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                         history=HistoryPolicy.KEEP_LAST)
+LATCHED_QOS = _profile('latched')
 #: Lock-step acknowledgements; transient local so a node that joins late still sees the
 #: "ready" of the others.
-ACK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                     history=HistoryPolicy.KEEP_LAST)
+ACK_QOS = _profile('ack')
 #: Accelerated mode: nothing may be dropped; the lock-step bounds the backlog far below this.
-_LOCKSTEP_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE,
-                           history=HistoryPolicy.KEEP_LAST)
+_LOCKSTEP_QOS = _profile('stream', 'accelerated')
 #: Low-rate and visualisation topics: what rclpy makes of a bare depth of 10.
-DEFAULT_QOS = QoSProfile(depth=10)
-
-
+DEFAULT_QOS = _profile('default')
 #: Real time: sensor-data semantics (best effort, never blocks the 500 Hz loop) with a
 #: deeper history than qos_profile_sensor_data's 5, so a busy subscriber rides out bursts.
-_REALTIME_QOS = QoSProfile(depth=200, reliability=qos_profile_sensor_data.reliability,
-                           durability=qos_profile_sensor_data.durability,
-                           history=HistoryPolicy.KEEP_LAST)
+_REALTIME_QOS = _profile('stream', 'realtime')
 
 
 def declare_clock_mode(node: Node) -> str:
@@ -248,20 +249,27 @@ class Diagnostics:
     """Publishes one DiagnosticStatus for a node on /diagnostics at 1 Hz (wall time).
 
     `process_values`, when a process sets it (`run_nodes`: its real-time measures and GC
-    timings), adds the same key-values to every status of the process.
+    timings), adds the same key-values to every status of the process. With `run` (the
+    node's `RunFilter`) every status has ``foreign_trial_events``, and an ignored event of
+    another run is reported at once, not at the next tick.
     """
 
     process_values: Callable[[], dict[str, Any]] | None = None
 
     def __init__(self, node: Node, name: str,
-                 values: Callable[[], tuple[int, str, dict[str, Any]]]) -> None:
-        self._node, self._name, self._values = node, name, values
+                 values: Callable[[], tuple[int, str, dict[str, Any]]], *,
+                 run: RunFilter | None = None) -> None:
+        self._node, self._name, self._values, self._run = node, name, values, run
         self._pub = publisher(node, '/diagnostics', 'realtime')
         node.create_timer(1.0, self.publish, clock=rclpy.clock.Clock())
+        if run is not None:
+            run.on_foreign = self.publish
 
     def publish(self) -> None:
         """Publish now (also called on demand, e.g. on a fault)."""
         level, message, values = self._values()
+        if self._run is not None:
+            values = {**values, 'foreign_trial_events': self._run.foreign}
         if Diagnostics.process_values is not None:
             values = {**values, **Diagnostics.process_values()}
         msg = DiagnosticArray()
@@ -287,6 +295,8 @@ class RunFilter:
         self.run_id: str = declare_param(node, RUN_ID)
         self.foreign = 0
         self._node = node
+        #: Called after each ignored event (`Diagnostics` publishes the count at once).
+        self.on_foreign: Callable[[], None] | None = None
 
     def accepts(self, info: TrialInfo) -> bool:
         """Whether the trial event `info` belongs to this node's run."""
@@ -297,6 +307,8 @@ class RunFilter:
             f'ignored trial event {info.event!r} of trial {info.trial_index} from run '
             f'{info.run_id!r}: this node belongs to run {self.run_id!r} '
             f'({self.foreign} ignored so far)', throttle_duration_sec=5.0)
+        if self.on_foreign is not None:
+            self.on_foreign()
         return False
 
 

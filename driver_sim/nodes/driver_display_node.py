@@ -77,7 +77,7 @@ class DriverDisplayNode(Node):
         self.period_s = 1.0 / self.params.frame_rate_hz
         self._next = time.monotonic()
         self.aborted: str | None = None
-        Diagnostics(self, 'driver_display', self._diagnostics)
+        Diagnostics(self, 'driver_display', self._diagnostics, run=self._run)
 
     def _diagnostics(self) -> tuple[int, str, dict[str, Any]]:
         level, text, values = self.view.stats.summary()

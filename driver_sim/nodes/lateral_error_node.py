@@ -54,9 +54,9 @@ class LateralErrorNode(Node):
         self._counts = {'states': 0, 'departures': 0}
         Diagnostics(self, 'lateral_error_monitor', lambda: (
             0, f'trial {self._road_trial}', {
-                **self._counts, 'foreign_trial_events': self._run.foreign,
+                **self._counts,
                 'p95_lateral_error_m': self._stats.p_lateral_error_m,
-                'buzzer_time_s': self._stats.buzzer_time_s}))
+                'buzzer_time_s': self._stats.buzzer_time_s}), run=self._run)
 
     def _on_road(self, msg: Road) -> None:
         self._road, self._road_trial = convert.road_from_msg(msg), msg.trial_index

@@ -44,7 +44,7 @@ class RoadServerNode(Node):
         self._published = 0
         self._last = ''
         Diagnostics(self, 'road_server', lambda: (0, self._last, {
-            'roads': self._published, 'foreign_trial_events': self._run.foreign}))
+            'roads': self._published}), run=self._run)
         subscription(self, 'trial', self._on_trial, 'realtime')
         if publish_now:
             self._publish(self._spec, trial_index=0, t_s=0.0)

@@ -88,7 +88,7 @@ class VehicleDynamicsNode(Node):
         self._sched.streams_matched = self._matching.matched
         self._matching.when_matched(lambda: self._publish(
             self._sched.on_streams_matched(now_s=self._now())))
-        Diagnostics(self, 'vehicle_dynamics', self._diagnostics)
+        Diagnostics(self, 'vehicle_dynamics', self._diagnostics, run=self._run)
         if self._mode == 'realtime':
             self.create_timer(1.0 / rate, self._on_timer, clock=self._wall)
 
@@ -171,7 +171,7 @@ class VehicleDynamicsNode(Node):
         if streams:
             text += f' (unmatched: {"; ".join(streams)})'
         blocked = self._sched.blocked_on()      # a stalled lock-step: who does not answer
-        values: dict[str, object] = {**stats, 'foreign_trial_events': self._run.foreign}
+        values: dict[str, object] = dict(stats)
         if blocked:
             text += ', lock-step waits for ' + ', '.join(f'{what} from {node}'
                                                          for node, what in blocked)

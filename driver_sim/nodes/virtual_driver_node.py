@@ -76,8 +76,7 @@ class VirtualDriverNode(Node):
         self._counts = {'samples': 0, 'saturated': 0}
         Diagnostics(self, 'virtual_driver', lambda: (
             0, f'{self._params.driver.model} at {self._speed:g} m/s',
-            {**self._counts, 'foreign_trial_events': self._run.foreign,
-             **self._driver_values}))
+            {**self._counts, **self._driver_values}), run=self._run)
 
     def _on_trial(self, msg: TrialEvent) -> None:
         info = convert.trial_from_msg(msg)
