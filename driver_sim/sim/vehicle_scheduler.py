@@ -45,6 +45,9 @@ _MAX_CATCH_UP = 50
 #: with the previous one (the wheel's and the vehicle's 500 Hz drift in phase; jitter)
 #: still gets a step of its own, and a burst of queued frames cannot run ahead.
 _FRAME_LEAD = 2
+#: A standalone lock-step trial (``auto_start``, no runner) starts at this simulated time
+#: [s] (not 0: a zero header stamp means "unstamped" to the recorder).
+_AUTO_START_SIM_S = 1.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -205,7 +208,10 @@ class VehicleScheduler:
         """The road of a trial (latched)."""
         self._roads = {trial_index: road}
         if self._auto and self._pending is None and self.loop.trial is None:
-            self._pending = TrialSetup(trial_index, now_s, self.params.fixed_speed_mps, 20.0,
+            # standalone (no runner): real time starts now; lock-step owns /clock and starts
+            # it at _AUTO_START_SIM_S (the wall clock would stamp the bag in wall time)
+            t0 = _AUTO_START_SIM_S if self.params.lockstep else now_s
+            self._pending = TrialSetup(trial_index, t0, self.params.fixed_speed_mps, 20.0,
                                        0.0)
             self.gate.reset(trial_index)
         return self._try_start(now_s)

@@ -257,3 +257,19 @@ def test_the_recorder_waiting_for_the_monitors_stream_is_not_the_one_named():
     assert [n for n, _ in s.blocked_on()] == ['lateral_error_monitor']
     s.on_ack('lateral_error_monitor', 0, 0, 'step', now_s=0.0)
     assert [n for n, _ in s.blocked_on()] == ['recorder']
+
+
+def test_a_standalone_trial_starts_on_its_road_lock_step_at_1_s_real_time_now():
+    """auto_start (the launch file's graph, no runner): the road starts the trial. Lock-step
+    owns the simulated clock: t0 = 1 s, not the wall time the node passes as now."""
+    loop = VehicleLoop(DEFAULT_VEHICLE, H, T)
+    s = VehicleScheduler(loop, LockStepGate((), ('recorder',)),
+                         SchedulerParams(lockstep=True, auto_start=True, state_every=5))
+    (first,) = s.on_road(0, ROAD, now_s=1.8e9)
+    assert first.tick.tick == 0 and first.tick.t_s == 1.0
+    rt = VehicleScheduler(VehicleLoop(DEFAULT_VEHICLE, H, T), LockStepGate((), ()),
+                          SchedulerParams(lockstep=False, auto_start=True, state_every=1,
+                                          source='virtual', tick_on_input=False))
+    assert rt.on_road(0, ROAD, now_s=100.0) == []
+    (tick0,) = rt.on_timer(100.0)
+    assert tick0.tick.t_s == 100.0
