@@ -7,11 +7,12 @@ mode), the recorder records the topics marked ``recorded`` with the same QoS, an
 reader knows their types (`io.bag.TOPIC_TYPES`). Names are relative to the namespace
 unless they start with ``/``.
 
-QoS classes (profiles in `nodes.common`):
+QoS classes (profiles: `qos_spec`; the rclpy QoSProfiles of them: `nodes.common`):
 
 ``stream``
     20-500 Hz data: sensor-data semantics (best effort, depth 200) in real time, reliable
     (depth 2000) in accelerated lock-step, where nothing may be dropped.
+    (The numbers: `qos_spec`.)
 ``latched``
     Road geometry and trial events: reliable, transient local, depth 1 (late joiners get
     the last one).
@@ -36,9 +37,64 @@ from dataclasses import dataclass
 from driver_sim.errors import ConfigError
 
 __all__ = ['HUMAN_SOURCES', 'MATCHING_NODES', 'QOS_CLASSES', 'RECORDED_TOPICS', 'RUNNER_NODE',
-           'TOPICS', 'StreamNeeds', 'Topic', 'matched_streams', 'topic']
+           'TOPICS', 'QosSpec', 'StreamNeeds', 'Topic', 'bag_name', 'matched_streams',
+           'qos_spec', 'table_name', 'topic']
 
 QOS_CLASSES = ('stream', 'latched', 'ack', 'default')
+
+
+
+@dataclass(frozen=True, slots=True)
+class QosSpec:
+    """A QoS profile as plain data (`nodes.common` makes the rclpy QoSProfile of it, the bag
+    writer the offered QoS it records).
+
+    Attributes
+    ----------
+    reliability : {'reliable', 'best_effort'}
+    durability : {'volatile', 'transient_local'}
+    depth : int
+        Keep-last history depth.
+    """
+
+    reliability: str
+    durability: str
+    depth: int
+
+
+#: (QoS class, clock mode) -> profile; one entry for both modes except ``stream``.
+_QOS: dict[tuple[str, str], QosSpec] = {
+    ('stream', 'realtime'): QosSpec('best_effort', 'volatile', 200),
+    ('stream', 'accelerated'): QosSpec('reliable', 'volatile', 2000),
+    ('latched', ''): QosSpec('reliable', 'transient_local', 1),
+    ('ack', ''): QosSpec('reliable', 'transient_local', 100),
+    ('default', ''): QosSpec('reliable', 'volatile', 10),
+}
+
+
+def qos_spec(qos_class: str, clock_mode: str) -> QosSpec:
+    """The profile of a QoS class in `clock_mode` (``realtime`` | ``accelerated``)."""
+    if clock_mode not in ('realtime', 'accelerated'):
+        raise ConfigError(f"clock mode must be realtime or accelerated, got {clock_mode!r}")
+    spec = _QOS.get((qos_class, clock_mode)) or _QOS.get((qos_class, ''))
+    if spec is None:
+        raise ConfigError(f'unknown QoS class {qos_class!r}; valid: {", ".join(QOS_CLASSES)}')
+    return spec
+
+
+def bag_name(name: str) -> str:
+    """The absolute name a topic has in the graph and in bags (``road`` -> ``/road``)."""
+    return name if name.startswith('/') else '/' + name
+
+
+def table_name(name: str) -> str:
+    """The table's name of a topic as a bag stores it: ``/road`` -> ``road`` (older bags
+    store the relative name itself); a name the table does not know is returned as is."""
+    if name in TOPICS:
+        return name
+    rel = name.lstrip('/')
+    return rel if rel in TOPICS and not TOPICS[rel].name.startswith('/') else name
+
 
 #: The experiment runner's own node (it watches ``vehicle_state_sampled``).
 RUNNER_NODE = 'experiment_runner'

@@ -191,3 +191,18 @@ def test_noise_orders_are_normalised_once_for_the_jobs_and_the_fit():
 
     assert [parse_noise_order(t) for t in ('2/2', ' 04/4 ', 'AIC', 'bic', 'white')] == [
         '2/2', '4/4', 'aic', 'bic', 'white']
+
+
+def test_bag_info_gives_per_topic_counts_rates_qos_and_the_duration(capsys, tmp_path):
+    assert main(['simulate', '--duration-s', '12', '--out', str(tmp_path / 'bag')]) == 0
+    capsys.readouterr()
+    assert main(['bag', 'info', str(tmp_path / 'bag'), '--json']) == 0
+    info = json.loads(capsys.readouterr().out)
+    state = info['topics']['/vehicle_state']
+    assert state['messages'] == 240 and state['rate_hz'] == pytest.approx(20.0)
+    assert state['qos'] == ['reliable/volatile/2000']          # simulated: every sample
+    assert info['topics']['/road']['qos'] == ['reliable/transient_local/1']
+    assert info['duration_s'] == pytest.approx(11.95) and info['start_s'] == 0.0
+    assert main(['bag', 'info', str(tmp_path / 'bag')]) == 0
+    text = capsys.readouterr().out
+    assert 'over 11.950 s' in text and '/vehicle_state' in text and '20.0 Hz' in text

@@ -7,7 +7,17 @@ import pytest
 
 from driver_sim.errors import ConfigError
 from driver_sim.io.bag import TOPIC_TYPES, typestore
-from driver_sim.topics import QOS_CLASSES, RECORDED_TOPICS, TOPICS, Topic, topic
+from driver_sim.topics import (
+    QOS_CLASSES,
+    RECORDED_TOPICS,
+    TOPICS,
+    QosSpec,
+    Topic,
+    bag_name,
+    qos_spec,
+    table_name,
+    topic,
+)
 
 
 def test_the_bag_reader_knows_exactly_the_recorded_topics_with_the_tables_types():
@@ -45,3 +55,25 @@ def test_the_nodes_that_wait_for_matched_streams_are_the_tables():
 
     assert MATCHING_NODES == ('lateral_error_monitor', 'recorder', 'vehicle_dynamics',
                               'virtual_driver')
+
+
+def test_the_qos_numbers_of_each_class_and_mode():
+    """The profiles the nodes create and the bags record as offered (one table)."""
+    assert qos_spec('stream', 'realtime') == QosSpec('best_effort', 'volatile', 200)
+    assert qos_spec('stream', 'accelerated') == QosSpec('reliable', 'volatile', 2000)
+    for mode in ('realtime', 'accelerated'):
+        assert qos_spec('latched', mode) == QosSpec('reliable', 'transient_local', 1)
+        assert qos_spec('ack', mode) == QosSpec('reliable', 'transient_local', 100)
+        assert qos_spec('default', mode) == QosSpec('reliable', 'volatile', 10)
+    with pytest.raises(ConfigError, match="unknown QoS class 'bulk'"):
+        qos_spec('bulk', 'realtime')
+    with pytest.raises(ConfigError, match="clock mode must be realtime or accelerated"):
+        qos_spec('stream', 'offline')
+
+
+def test_bag_names_are_absolute_and_map_back_to_the_table():
+    for name in TOPICS:
+        assert bag_name(name).startswith('/') and table_name(bag_name(name)) == name
+        assert table_name(name) == name                    # older bags: relative names
+    assert bag_name('/diagnostics') == '/diagnostics'
+    assert table_name('/some/other') == '/some/other'

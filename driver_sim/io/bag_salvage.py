@@ -22,11 +22,13 @@ from pathlib import Path
 from typing import Any
 
 from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from driver_sim.errors import BagFormatError, ConfigError
 from driver_sim.io.bag import TRIAL_METADATA_KEY
 from driver_sim.io.bag_paths import is_partial
+from driver_sim.topics import table_name
 from driver_sim.trial_info import TrialInfo
 
 __all__ = ['SalvageReport', 'SkippedRegion', 'salvage_bag']
@@ -214,7 +216,8 @@ def _read_mcap(path: Path) -> tuple[dict[int, Any], dict[int, Any], list[Any],
     return schemas, channels, messages, skipped, not footer
 
 
-def _read_sqlite(path: Path) -> tuple[list[tuple[str, str, str]], list[tuple[int, int, bytes]]]:
+def _read_sqlite(path: Path) -> tuple[list[tuple[str, str, str, str]],
+                                      list[tuple[int, int, bytes]]]:
     """Connections and rows of a rosbag2 sqlite3 file, read from a copy.
 
     A writer killed mid-transaction leaves a hot journal (``-journal``/``-wal``) that sqlite
@@ -222,7 +225,7 @@ def _read_sqlite(path: Path) -> tuple[list[tuple[str, str, str]], list[tuple[int
     write a readonly database"). The file and its journals are copied to a temporary
     directory and opened there: the recovery happens on the copy, the original is untouched.
     """
-    conns: list[tuple[str, str, str]] = []
+    conns: list[tuple[str, str, str, str]] = []
     with tempfile.TemporaryDirectory(prefix='driver_sim_salvage_') as tmp:
         copy = Path(tmp) / path.name
         for suffix in ('', '-journal', '-wal', '-shm'):
@@ -234,9 +237,10 @@ def _read_sqlite(path: Path) -> tuple[list[tuple[str, str, str]], list[tuple[int
             defs = {r[0]: r[1] for r in db.execute(
                 'SELECT topic_type, encoded_message_definition FROM message_definitions')}
             index = {}
-            for tid, name, mtype in db.execute('SELECT id, name, type FROM topics'):
+            for tid, name, mtype, qos in db.execute(
+                    'SELECT id, name, type, offered_qos_profiles FROM topics'):
                 index[tid] = len(conns)
-                conns.append((name, mtype, defs.get(mtype, '')))
+                conns.append((name, mtype, defs.get(mtype, ''), qos or ''))
             rows = [(index[t], ts, bytes(d)) for t, ts, d in db.execute(
                 'SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp')]
         except sqlite3.DatabaseError as err:
@@ -283,7 +287,7 @@ def salvage_bag(bag: str | Path, out: str | Path | None = None) -> SalvageReport
         raise ConfigError(f'{dst} exists already, not overwriting; pass another --out')
     kind, path = _storage_file(src)
     store = get_typestore(Stores.ROS2_JAZZY)
-    conns: list[tuple[str, str, str]] = []      # (topic, type, msgdef) per source id
+    conns: list[tuple[str, str, str, str]] = []  # (topic, type, msgdef, QoS) per source id
     rows: list[tuple[int, int, bytes]] = []     # (source id, t_ns, data)
     truncated = False
     skipped: list[SkippedRegion] = []
@@ -295,23 +299,26 @@ def salvage_bag(bag: str | Path, out: str | Path | None = None) -> SalvageReport
             if sch is None:
                 continue
             index[cid] = len(conns)
-            conns.append((ch.topic, sch.name, sch.data.decode()))
+            conns.append((ch.topic, sch.name, sch.data.decode(),
+                          ch.metadata.get('offered_qos_profiles', '')))
         rows = [(index[m.channel_id], m.log_time, m.data) for m in messages
                 if m.channel_id in index]
     else:
         conns, rows = _read_sqlite(path)
-    for _, mtype, msgdef in conns:
+    for _, mtype, msgdef, _ in conns:
         if msgdef:
             store.register(get_types_from_msg(msgdef, mtype))
     writer = Writer(dst, version=9, storage_plugin=StoragePlugin.MCAP if kind == 'mcap'
                     else StoragePlugin.SQLITE3)
     writer.open()
-    out_conns = [writer.add_connection(t, mt, typestore=store) for t, mt, _ in conns]
+    out_conns = [writer.add_connection(t, mt, typestore=store,       # the QoS kept
+                                       offered_qos_profiles=parse_qos(qos))
+                 for t, mt, _, qos in conns]
     per_topic: dict[str, int] = {}
     trial: TrialInfo | None = None
     for i, t_ns, data in sorted(rows, key=lambda r: r[1]):
         writer.write(out_conns[i], t_ns, data)
-        topic = conns[i][0]
+        topic = table_name(conns[i][0])
         per_topic[topic] = per_topic.get(topic, 0) + 1
         if topic == 'trial' and trial is None:
             try:

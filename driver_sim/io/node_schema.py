@@ -70,6 +70,8 @@ ROS_BUILTINS = ('use_sim_time', 'start_type_description_service')
 RECORDER = _table(
     _p('out_dir', 'bags', 'root directory of the bags'),
     _p('storage', 'mcap', 'bag storage', choices=('mcap', 'sqlite3')),
+    _p('compression', 'zstd', 'MCAP chunk compression (sqlite3 bags: none)',
+       choices=('zstd', 'none')),
     _p('flush_period_s', 0.5, 'flush (kill safety) period, wall time', unit='s',
        range=(0.05, 60.0)),
     _p('topics', ','.join(RECORDED_TOPICS), 'comma-separated topics to record'),

@@ -43,7 +43,7 @@ def write_simulation_bag(result: SimulationResult | FreeSpeedResult, road: Road,
                          driver: VirtualDriverParams,
                          path: str | Path, *, metadata: dict[str, Any] | None = None,
                          vehicle_width_m: float = 2.0, warmup_s: float = 10.0,
-                         storage: str = 'mcap') -> Path:
+                         storage: str = 'mcap', compression: str = 'zstd') -> Path:
     """Write `result` as a trial bag at `path` (a new directory).
 
     Parameters
@@ -66,6 +66,8 @@ def write_simulation_bag(result: SimulationResult | FreeSpeedResult, road: Road,
         Warm-up recorded in the trial metadata (the identification drops it).
     storage : {'mcap', 'sqlite3'}
         Storage plugin.
+    compression : {'zstd', 'none'}
+        MCAP chunk compression.
 
     Returns
     -------
@@ -91,7 +93,9 @@ def write_simulation_bag(result: SimulationResult | FreeSpeedResult, road: Road,
     info = TrialInfo.from_dict(fields, source='write_simulation_bag metadata')
     topics = (*_TOPICS, 'pedals') if free else _TOPICS
     writer = BagWriter(path, {t: TOPIC_TYPES[t] for t in topics}, storage=storage,
-                       custom_data={TRIAL_METADATA_KEY: info.to_json()})
+                       custom_data={TRIAL_METADATA_KEY: info.to_json()},
+                       clock_mode='accelerated',     # offline: every sample, reliable
+                       compression=compression)
 
     def header(t: float) -> Any:
         return types['std_msgs/msg/Header'](stamp=_stamp(types, t), frame_id='map')

@@ -60,7 +60,8 @@ class RecorderNode(Node):
         unknown = [t for t in names if t not in TOPIC_TYPES]
         if unknown:
             raise ConfigError(f'unknown topic(s) {unknown}; known: {", ".join(TOPIC_TYPES)}')
-        self._rec = TrialRecorder(out_dir, {t: TOPIC_TYPES[t] for t in names}, storage=storage)
+        self._rec = TrialRecorder(out_dir, {t: TOPIC_TYPES[t] for t in names}, storage=storage,
+                                  clock_mode=self._mode, compression=p['compression'])
         self._ack = publisher(self, 'step_ack', self._mode)
         for t in names:
             if t != 'trial':
@@ -73,8 +74,9 @@ class RecorderNode(Node):
         self.create_timer(flush, self._flush, clock=WallClock())
         Diagnostics(self, 'recorder', lambda: (
             0, str(self._rec.bag.path if self._rec.bag else 'idle'),
-            {**self._counts, 'foreign_trial_events': self._run.foreign,
-             **{f'messages_{t.lstrip("/")}': n for t, n in self._per_topic.items() if n}}))
+            {**self._counts,
+             **{f'messages_{t.lstrip("/")}': n for t, n in self._per_topic.items() if n}}),
+            run=self._run)
         if auto:
             self._open(TrialInfo(session='standalone', trial_index=0,
                                  started_wall=time.strftime('%Y%m%dT%H%M%S')))

@@ -54,6 +54,10 @@ class TrialRecorder:
         topic -> type to record.
     storage : {'mcap', 'sqlite3'}
         Storage plugin.
+    clock_mode : {'realtime', 'accelerated'}
+        The run's (the streams' offered QoS in the bag).
+    compression : {'zstd', 'none'}
+        MCAP chunk compression (`io.bag.BagWriter`).
     flush_sim_period_s : float, optional
         Also flush whenever a topic's newest stamp is this far (simulated time) past that
         topic's newest stamp at the last flush: a SIGKILL then loses less than this much
@@ -62,8 +66,10 @@ class TrialRecorder:
     """
 
     def __init__(self, out_dir: str | Path, topics: dict[str, str], *,
-                 storage: str = 'mcap', flush_sim_period_s: float = 1.0) -> None:
+                 storage: str = 'mcap', flush_sim_period_s: float = 1.0,
+                 clock_mode: str = 'realtime', compression: str = 'zstd') -> None:
         self.out_dir, self.topics, self.storage = Path(out_dir), dict(topics), storage
+        self.clock_mode, self.compression = clock_mode, compression
         self._flush_sim_ns = int(round(flush_sim_period_s * 1e9))
         self._flushed_ns: dict[str, int] = {}
         self.bag: BagWriter | None = None
@@ -86,7 +92,8 @@ class TrialRecorder:
             path = self.out_dir / session / f'{name}_{n}'
         path.parent.mkdir(parents=True, exist_ok=True)
         self.bag = BagWriter(path, self.topics, storage=self.storage,
-                             custom_data={TRIAL_METADATA_KEY: trial.to_json()})
+                             custom_data={TRIAL_METADATA_KEY: trial.to_json()},
+                             clock_mode=self.clock_mode, compression=self.compression)
         self.trial = trial
         self.last_ns = {}
         self._flushed_ns = {}

@@ -133,3 +133,95 @@ def test_missing_topic_is_named_with_what_is_there(tmp_path):
     with pytest.raises(BagFormatError, match=r'no lateral_error messages \(topics with data: '
                                              r'vehicle_state\)'):
         load_trial(tmp_path / 'b').stream('lateral_error')
+
+
+def _stored(path) -> dict:
+    """metadata.yaml's topics, read with PyYAML alone: name -> (count, offered QoS)."""
+    import yaml
+    doc = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    return {t['topic_metadata']['name']: (t['message_count'],
+                                          t['topic_metadata']['offered_qos_profiles'])
+            for t in doc['topics_with_message_count']}
+
+
+@pytest.mark.parametrize(('mode', 'stream_qos'), [('realtime', ('best_effort', 200)),
+                                                  ('accelerated', ('reliable', 2000))])
+def test_bags_store_absolute_names_and_the_offered_qos_ros2_bag_play_uses(tmp_path, mode,
+                                                                         stream_qos):
+    """`ros2 bag play` re-publishes a topic with the QoS its recorded publishers offered:
+    road and trial transient local (latched again), streams as the run's clock mode had
+    them (topic table, driver_sim.topics.qos_spec)."""
+    store = typestore()
+    w = BagWriter(tmp_path / 'b', {'road': 'driver_sim_msgs/msg/Road',
+                                   'vehicle_state': STATE,
+                                   '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'},
+                  clock_mode=mode)
+    for k in range(10):
+        w.write('vehicle_state', k * 1_000_000, state_cdr(k))
+    w.close()
+    stored = _stored(tmp_path / 'b')
+    assert set(stored) == {'/road', '/vehicle_state', '/diagnostics'}
+    (road_qos,) = stored['/road'][1]
+    assert (road_qos['reliability'], road_qos['durability'], road_qos['depth']) == \
+        ('reliable', 'transient_local', 1)
+    (state_qos,) = stored['/vehicle_state'][1]
+    assert (state_qos['reliability'], state_qos['depth']) == stream_qos
+    assert state_qos['durability'] == 'volatile' and stored['/vehicle_state'][0] == 10
+    assert store is typestore()
+    data = load_trial(tmp_path / 'b')                 # the table's names to the reader
+    assert data.stream('vehicle_state')['tick'].tolist() == list(range(10))
+
+
+def test_mcap_chunks_are_zstd_unless_asked_not_and_both_decode_independently(tmp_path):
+    sizes = {}
+    for kind in ('zstd', 'none'):
+        w = BagWriter(tmp_path / kind, {'vehicle_state': STATE}, compression=kind)
+        for k in range(3000):
+            w.write('vehicle_state', k * 1_000_000, state_cdr(k))
+        w.close()
+        mcap_file = next((tmp_path / kind).glob('*.mcap'))
+        sizes[kind] = mcap_file.stat().st_size
+        with mcap_file.open('rb') as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            chunks = reader.get_summary().chunk_indexes
+            assert chunks and {c.compression for c in chunks} == \
+                {'zstd' if kind == 'zstd' else ''}
+            ticks = [m.tick for *_, m in reader.iter_decoded_messages()]
+        assert ticks == list(range(3000))
+    assert sizes['zstd'] < 0.5 * sizes['none']
+    with pytest.raises(ConfigError, match="unknown compression 'lz4'; valid: zstd, none"):
+        BagWriter(tmp_path / 'x', {'vehicle_state': STATE}, compression='lz4')
+
+
+def test_an_older_bag_with_relative_names_and_no_qos_still_reads(tmp_path):
+    """Bags written before topic names were absolute: ``vehicle_state``, no offered QoS,
+    no compression (rosbags' own writer, as BagWriter wrote them then)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    store = typestore()
+    w = Writer(tmp_path / 'old', version=9, storage_plugin=StoragePlugin.MCAP)
+    w.open()
+    conn = w.add_connection('vehicle_state', STATE, typestore=store)
+    for k in range(50):
+        w.write(conn, k * 1_000_000, state_cdr(k))
+    w.close()
+    assert _stored(tmp_path / 'old') == {'vehicle_state': (50, [])}
+    data = load_trial(tmp_path / 'old')
+    assert data.stream('vehicle_state')['tick'].tolist() == list(range(50))
+    meta = read_bag_metadata(tmp_path / 'old')
+    assert meta.counts == {'vehicle_state': 50} and meta.qos == {'vehicle_state': []}
+    assert meta.stored == {'vehicle_state': 'vehicle_state'}
+    assert meta.duration_s == pytest.approx(0.049)
+
+
+def test_salvage_keeps_the_names_and_the_offered_qos(tmp_path):
+    w = BagWriter(tmp_path / 'b', {'road': 'driver_sim_msgs/msg/Road', 'vehicle_state': STATE},
+                  clock_mode='accelerated')
+    for k in range(100):
+        w.write('vehicle_state', k * 1_000_000, state_cdr(k))
+    w.flush()                                   # killed here: no summary, no metadata.yaml
+    partial = w.partial_path
+    report = salvage_bag(partial, tmp_path / 'out')
+    assert report.per_topic == {'vehicle_state': 100}
+    stored = _stored(tmp_path / 'out')
+    assert stored['/road'][1][0]['durability'] == 'transient_local'
+    assert stored['/vehicle_state'][1][0]['depth'] == 2000

@@ -24,6 +24,7 @@ from driver_sim.experiment.session import load_session
 from driver_sim.io.params_file import params_for, virtual_driver_from_mapping
 from driver_sim.io.road_spec import build_road
 from driver_sim.io.trial_data import load_trial
+from driver_sim.topics import bag_name
 
 pytestmark = pytest.mark.ros
 
@@ -86,11 +87,11 @@ def test_bags_decode_with_an_independent_reader_and_no_type_registration(graph_r
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         for _schema, channel, _message, msg in reader.iter_decoded_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            if channel.topic == 'vehicle_state':
+            if channel.topic == '/vehicle_state':           # absolute names in the bag
                 assert np.isfinite(msg.x_m)
     own = load_trial(bag).message_counts
-    assert counts == {t: n for t, n in own.items() if n}
-    assert counts['vehicle_state'] == counts['lateral_error'] > 1000
+    assert counts == {bag_name(t): n for t, n in own.items() if n}
+    assert counts['/vehicle_state'] == counts['/lateral_error'] > 1000
 
 
 def _live_figures(bag: Path) -> np.ndarray:
@@ -99,7 +100,7 @@ def _live_figures(bag: Path) -> np.ndarray:
     rows = []
     with next(bag.glob('*.mcap')).open('rb') as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        for _s, _c, _m, msg in reader.iter_decoded_messages(topics=['lateral_error']):
+        for _s, _c, _m, msg in reader.iter_decoded_messages(topics=['/lateral_error']):
             rows.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
                          msg.lateral_error_m, msg.heading_error_rad, msg.lane_departure,
                          msg.warmup, msg.p95_lateral_error_m, msg.p95_heading_error_rad,

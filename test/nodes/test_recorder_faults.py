@@ -82,6 +82,7 @@ def test_sigint_and_sigterm_close_the_bag_cleanly(nodes, probe, tmp_path, sig):
     assert nodes.stop('recorder', sig) == 0
     meta = read_bag_metadata(tmp_path / 'bags' / 'standalone' / 'trial_00')
     assert meta.topics == {'vehicle_state': 'driver_sim_msgs/msg/VehicleState'}
+    assert meta.stored == {'vehicle_state': '/vehicle_state'}          # absolute in the bag
     assert meta.message_count >= 0.95 * len(sent)
     assert 'closed' in nodes.log('recorder')
 
@@ -144,7 +145,7 @@ def test_a_full_disk_leaves_the_bag_aside_and_the_same_recording_runs_again(node
     from driver_sim.io.bag_paths import find_bags
 
     args = ('-p', f'out_dir:={tmp_path / "bags"}', '-p', 'topics:=vehicle_state', '-p',
-            'flush_period_s:=0.1')
+            'flush_period_s:=0.1', '-p', 'compression:=none')   # ~1 MB written, not ~50 kB
     proc = nodes.start('recorder', *args)
     session = tmp_path / 'bags' / 'standalone'
     left = session / 'trial_00.partial' / 'trial_00'

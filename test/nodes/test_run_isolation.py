@@ -103,7 +103,7 @@ def _trial_events(bag: Path) -> list[TrialInfo]:
     out = []
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         reader.typestore = store
-        conns = [c for c in reader.connections if c.topic == 'trial']
+        conns = [c for c in reader.connections if c.topic == '/trial']
         for conn, _, raw in reader.messages(connections=conns):
             msg = store.deserialize_cdr(raw, conn.msgtype)
             out.append(TrialInfo.from_json(msg.metadata_json))

@@ -14,7 +14,7 @@ from ros_helpers import PARAMS
 
 from driver_sim.experiment.runner_node import RunnerNode
 from driver_sim.nodes.common import qos_profile
-from driver_sim.topics import RECORDED_TOPICS, TOPICS
+from driver_sim.topics import RECORDED_TOPICS, TOPICS, bag_name
 
 pytestmark = pytest.mark.ros
 
@@ -44,18 +44,14 @@ WIRING: dict[str, tuple[str, set[str], set[str]]] = {
 }
 
 
-def _absolute(name: str) -> str:
-    return name if name.startswith('/') else '/' + name
-
-
 def _endpoints(node, name: str) -> list:   # noqa: ANN001 (rclpy Node)
     return [*node.get_publishers_info_by_topic(name),
             *node.get_subscriptions_info_by_topic(name)]
 
 
 def _wired(node, who: str, topic: str, kind: str) -> bool:   # noqa: ANN001
-    infos = (node.get_publishers_info_by_topic(_absolute(topic)) if kind == 'pub'
-             else node.get_subscriptions_info_by_topic(_absolute(topic)))
+    infos = (node.get_publishers_info_by_topic(bag_name(topic)) if kind == 'pub'
+             else node.get_subscriptions_info_by_topic(bag_name(topic)))
     return any(i.node_name == who for i in infos)
 
 
@@ -81,7 +77,7 @@ def test_every_topic_of_the_graph_is_in_the_table_with_its_type_and_qos(nodes, p
         probe.spin_until(lambda: not missing(), 60.0,
                          'every node wired as its docstring says')
 
-        by_name = {_absolute(n): t for n, t in TOPICS.items()}
+        by_name = {bag_name(n): t for n, t in TOPICS.items()}
         graph = {n: types for n, types in node.get_topic_names_and_types()
                  if n not in _ROS_OWN}
         unknown = sorted(set(graph) - set(by_name))
@@ -102,6 +98,6 @@ def test_every_topic_of_the_graph_is_in_the_table_with_its_type_and_qos(nodes, p
 
         recorded = {n for n in graph if any(
             i.node_name == 'recorder' for i in node.get_subscriptions_info_by_topic(n))}
-        assert recorded == {_absolute(n) for n in RECORDED_TOPICS}
+        assert recorded == {bag_name(n) for n in RECORDED_TOPICS}
     finally:
         runner.destroy_node()

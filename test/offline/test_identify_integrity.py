@@ -34,6 +34,7 @@ from driver_sim.io.results_store import ResultsStore
 from driver_sim.io.simulation_file import write_simulation_bag
 from driver_sim.io.trial_data import load_trial
 from driver_sim.offline.batch import bag_fingerprint, make_jobs
+from driver_sim.topics import table_name
 
 TRUTH = VirtualDriverParams(DriverParams('G_I', q_y=0.05, q_theta=5.0), loop_delay_s=0.2,
                             noise=NoiseParams(rms_rad=rad(2.0), colour='M'))
@@ -54,8 +55,8 @@ def _copy_without(bag: Path, out: Path, topic: str) -> Path:
     w = BagWriter(out, keep, custom_data=meta.custom_data)
     with Reader(bag) as r:
         for conn, t, raw in r.messages():
-            if conn.topic in keep:
-                w.write(conn.topic, t, raw)
+            if table_name(conn.topic) in keep:
+                w.write(table_name(conn.topic), t, raw)
     w.close()
     return out
 

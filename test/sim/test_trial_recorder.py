@@ -122,8 +122,9 @@ def test_a_recorded_trial_reads_back_with_rosbags_and_its_own_reader(tmp_path, s
         for conn, t_ns, raw in reader.messages():
             rows.setdefault(conn.topic, []).append((t_ns, reader.deserialize(raw,
                                                                             conn.msgtype)))
-    assert {t: len(r) for t, r in rows.items()} == {'road': 1, 'trial': 2,
-                                                    'vehicle_state': 40, 'lateral_error': 41}
+    assert {t: len(r) for t, r in rows.items()} == {'/road': 1, '/trial': 2,
+                                                    '/vehicle_state': 40, '/lateral_error': 41}
+    rows = {t.lstrip('/'): r for t, r in rows.items()}      # absolute names in the bag
     road_t, road = rows['road'][0]
     assert (road_t, road.trial_index, road.name) == (5_000_000_000, 1, 'road 1')
     assert road.s_m.tolist() == [0.0, 500.0]
@@ -147,11 +148,11 @@ def test_a_recorded_mcap_decodes_with_mcap_ros2_and_no_type_registration(tmp_pat
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         for _schema, channel, message, msg in reader.iter_decoded_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            if channel.topic == 'vehicle_state':
+            if channel.topic == '/vehicle_state':
                 assert message.log_time == (msg.header.stamp.sec * 10**9
                                             + msg.header.stamp.nanosec)
                 assert msg.x_m == pytest.approx(0.2 * msg.tick)
-    assert counts == {'road': 1, 'trial': 2, 'vehicle_state': 40, 'lateral_error': 41}
+    assert counts == {'/road': 1, '/trial': 2, '/vehicle_state': 40, '/lateral_error': 41}
 
 
 def test_each_trial_gets_its_own_bag_and_only_its_own_road(tmp_path):
