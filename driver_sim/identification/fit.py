@@ -40,6 +40,7 @@ from driver_sim.core.lqr_driver import whole_steps
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
 from driver_sim.errors import ConfigError, DriverSimWarning, IdentificationError, ModelError
 from driver_sim.identification.data import IdentificationData
+from driver_sim.identification.diagnostics import residual_diagnostics, window_inputs
 from driver_sim.identification.noise_model import (
     WHITE_NOISE_MODEL,
     NoiseModel,
@@ -114,8 +115,8 @@ def _ljung_box_pvalue(eps: FloatArray, lags: int, model_df: int) -> float:
     return float(np.asarray(table['lb_pvalue'])[0])
 
 
-def _standard_errors(obj: _Objective, z: FloatArray, j: int, h: float = 1e-3,
-                     ) -> FloatArray:
+def _covariance(obj: _Objective, z: FloatArray, j: int, h: float = 1e-3) -> FloatArray:
+    """Gauss-Newton parameter covariance in natural units (see FitResult.covariance)."""
     def eps_of(zz: FloatArray) -> FloatArray:
         obj.n_evals += 1
         return obj.noise.whiten(obj.upsilon(zz)[j])[obj.noise_skip:]
@@ -127,15 +128,15 @@ def _standard_errors(obj: _Objective, z: FloatArray, j: int, h: float = 1e-3,
         try:
             J[:, i] = (eps_of(z + dz) - eps_of(z - dz)) / (2.0 * h)
         except ModelError:
-            return np.full(z.shape[0], np.nan)
+            return np.full((z.shape[0], z.shape[0]), np.nan)
     dof = max(e0.shape[0] - z.shape[0], 1)
     s2 = float(e0 @ e0) / dof
     try:
-        cov = s2 * np.linalg.inv(J.T @ J)
+        cov = s2 * np.linalg.inv(J.T @ J)       # of log10(theta)
     except np.linalg.LinAlgError:
-        return np.full(z.shape[0], np.nan)
-    se_log = np.sqrt(np.clip(np.diag(cov), 0.0, np.inf))
-    return np.asarray(np.log(10.0) * (10.0 ** z) * se_log)
+        return np.full((z.shape[0], z.shape[0]), np.nan)
+    d = np.log(10.0) * (10.0 ** z)              # d theta = ln(10) theta d log10(theta)
+    return np.asarray(cov * np.outer(d, d))
 
 
 def _fit_noise(ups: FloatArray, options: FitOptions, skip: int) -> NoiseModel:
@@ -279,8 +280,14 @@ def fit_driver_model(data: IdentificationData, model: str, *, delay_s: float = 0
     eps = obj.noise.whiten(ups)[skip:]
     ups_w = ups[skip:]
     target = predictor.target[skip:]
-    se = (_standard_errors(obj, z, j) if opts.standard_errors
-          else np.full(len(names), np.nan))
+    cov = (_covariance(obj, z, j) if opts.standard_errors
+           else np.full((len(names), len(names)), np.nan))
+    se = np.sqrt(np.clip(np.diag(cov), 0.0, np.inf))
+    se[~np.isfinite(np.diag(cov))] = np.nan
+    start = predictor.start_index + skip          # eps[k] is data sample start + k
+    diagnostics = residual_diagnostics(eps, window_inputs(
+        data.preview_offsets_m[start:], data.lateral_velocity_mps[start:],
+        data.yaw_rate_radps[start:])) if eps.size > 2 else None
     xi_ups = float(np.sqrt(np.mean(ups_w * ups_w)) * DEG_PER_RAD)
     var_t = float(np.var(target))
     vaf = float(100.0 * (1.0 - np.var(ups_w) / var_t)) if var_t > 0 else float('nan')
@@ -315,6 +322,9 @@ def fit_driver_model(data: IdentificationData, model: str, *, delay_s: float = 0
         iterations=iterations, converged=converged, n_evals=obj.n_evals,
         wall_time_s=time.perf_counter() - started,
         standard_errors={nm: float(v) for nm, v in zip(names, se, strict=True)},
+        covariance={a: {b: float(cov[i, k]) for k, b in enumerate(names)}
+                    for i, a in enumerate(names)},
+        diagnostics=diagnostics,
         flags=tuple(flags), message=message, n_samples=int(eps.shape[0]),
         speed_mps=data.speed_mps, delay_candidates_s=candidates, history=tuple(history))
 

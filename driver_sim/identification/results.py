@@ -6,11 +6,13 @@ Both are frozen, picklable dataclasses so fits can be farmed out to processes.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from driver_sim.errors import ConfigError
+from driver_sim.identification.diagnostics import ResidualDiagnostics
 from driver_sim.identification.noise_model import (
     DEFAULT_ORDER_GRID,
     NOISE_ESTIMATORS,
@@ -232,6 +234,13 @@ class FitResult:
         ``d theta = ln(10) theta d log10(theta)``. They ignore the closed-loop
         correlation of noise and input, so treat them as a lower bound; NaN when J'J is
         singular.
+    covariance : dict
+        The whole ``s^2 (J'J)^-1`` in natural units (name -> name -> value; the square roots
+        of its diagonal are `standard_errors`): the q_y-q_theta correlation is in it
+        (`correlation`).
+    diagnostics : ResidualDiagnostics or None
+        Whiteness of eps and its independence of the inputs
+        (`identification.diagnostics`); None with fewer than three samples.
     flags : tuple of str
         Keys of ``FIT_FLAGS``; empty for a clean fit.
     message : str
@@ -266,8 +275,18 @@ class FitResult:
     speed_mps: float
     delay_candidates_s: tuple[float, ...]
     history: tuple[dict[str, float], ...]
+    covariance: dict[str, dict[str, float]] = field(default_factory=dict)
+    diagnostics: ResidualDiagnostics | None = None
 
     @property
     def ok(self) -> bool:
         """True when no flag is set."""
         return not self.flags
+
+    @property
+    def correlation(self) -> dict[str, dict[str, float]]:
+        """The parameter correlation matrix of `covariance` (NaN where it is undefined)."""
+        sd = {k: math.sqrt(v[k]) if v[k] > 0 else math.nan
+              for k, v in self.covariance.items()}
+        return {a: {b: c / (sd[a] * sd[b]) for b, c in row.items()}
+                for a, row in self.covariance.items()}

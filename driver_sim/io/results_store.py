@@ -47,7 +47,17 @@ fixed_json             TEXT     values held fixed (NMS, N_d)
 options_json           TEXT     the FitOptions used
 created_utc            TEXT     ISO time the row was written
 software               TEXT     driver_sim version and git revision
+covariance_json        TEXT     the fit's whole parameter covariance, natural units (JSON:
+                                name -> name -> value; FitResult.covariance)
+diagnostics_json       TEXT     residual diagnostics: ACF of eps, its cross-correlation with
+                                the inputs, the 99 % bound (JSON; ResidualDiagnostics)
 =====================  =======  ===============================================================
+
+The last two columns came later (`ADDED_COLUMNS`): a store written before them is read as
+it is (they are NULL) and gets them when it is opened for writing.
+
+`export_csv` adds, for virtual drivers (a truth), ``truth_<name>`` and ``bias_<name>_percent``
+= 100 (estimate - truth) / truth for each identified parameter, and ``corr_q_y_q_theta``.
 """
 
 from __future__ import annotations
@@ -77,9 +87,14 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ('converged', 'INTEGER'), ('wall_time_s', 'REAL'), ('noise_ar_json', 'TEXT'),
     ('noise_ma_json', 'TEXT'), ('flags', 'TEXT'), ('message', 'TEXT'),
     ('n_samples', 'INTEGER'), ('fixed_json', 'TEXT'), ('options_json', 'TEXT'),
-    ('created_utc', 'TEXT'), ('software', 'TEXT'),
+    ('created_utc', 'TEXT'), ('software', 'TEXT'), ('covariance_json', 'TEXT'),
+    ('diagnostics_json', 'TEXT'),
 )
+#: Columns newer stores have and older ones may lack (added on open for writing).
+ADDED_COLUMNS = ('covariance_json', 'diagnostics_json')
 _NAMES = tuple(c for c, _ in COLUMNS)
+#: Identified parameters with truth and bias columns in the CSV export.
+_PARAMETERS = ('q_y', 'q_theta', 'nms_freq_hz', 'nms_damping')
 
 
 class ResultsStore:
@@ -125,7 +140,13 @@ class ResultsStore:
             raise ConfigError(f'{self.path} is not a driver_sim results store ({err})') from err
         if not have:
             raise ConfigError(f'{self.path} is not a driver_sim results store (no fits table)')
-        missing = [c for c in _NAMES if c not in have]
+        if not readonly:
+            for c, t in COLUMNS:
+                if c in ADDED_COLUMNS and c not in have:
+                    self._db.execute(f'ALTER TABLE fits ADD COLUMN {c} {t}')
+                    have.add(c)
+        self._have = tuple(c for c in _NAMES if c in have)
+        missing = [c for c in _NAMES if c not in have and c not in ADDED_COLUMNS]
         if missing:
             raise ConfigError(f'{self.path} has an older schema (missing {missing}); use a new '
                               'store file')
@@ -166,17 +187,22 @@ class ResultsStore:
         return n
 
     def rows(self, where: str = '', params: tuple[Any, ...] = ()) -> Iterator[dict[str, Any]]:
-        """Rows as dicts (optionally filtered by an SQL `where` clause with `params`)."""
-        sql = f'SELECT {", ".join(_NAMES)} FROM fits' + (f' WHERE {where}' if where else '') \
-            + ' ORDER BY session, trial_index, model, delay_s'
+        """Rows as dicts with their ``id`` (optionally filtered by an SQL `where` clause with
+        `params`)."""
+        sql = f'SELECT id, {", ".join(self._have)} FROM fits' \
+            + (f' WHERE {where}' if where else '') \
+            + ' ORDER BY session, trial_index, model, delay_s, id'
         for r in self._db.execute(sql, params):
-            yield dict(zip(_NAMES, r))
+            yield {'id': r[0], **dict.fromkeys(_NAMES), **dict(zip(self._have, r[1:]))}
 
     def export_csv(self, path: str | Path) -> int:
-        """Write every row to a CSV file (one row per fit); returns the number of rows."""
-        rows = list(self.rows())
+        """Write every row to a CSV file (one row per fit, with the truth, bias and
+        correlation columns of the module docstring); returns the number of rows."""
+        rows = [{**r, **_truth_columns(r)} for r in self.rows()]
+        extra = [f'truth_{p}' for p in _PARAMETERS] + \
+            [f'bias_{p}_percent' for p in _PARAMETERS] + ['corr_q_y_q_theta']
         with Path(path).open('w', newline='') as f:
-            w = csv.DictWriter(f, fieldnames=list(_NAMES))
+            w = csv.DictWriter(f, fieldnames=['id', *_NAMES, *extra])
             w.writeheader()
             w.writerows(rows)
         return len(rows)
@@ -184,6 +210,24 @@ class ResultsStore:
     def close(self) -> None:
         """Close the database."""
         self._db.close()
+
+
+def _truth_columns(row: dict[str, Any]) -> dict[str, Any]:
+    """truth_<p>, bias_<p>_percent (virtual drivers) and corr_q_y_q_theta of a row."""
+    out: dict[str, Any] = {}
+    truth = json.loads(row['truth_json']) if row.get('truth_json') else {}
+    for p in _PARAMETERS:
+        t, v = truth.get(p), row.get(p)
+        out[f'truth_{p}'] = t
+        out[f'bias_{p}_percent'] = (100.0 * (v - t) / t if isinstance(t, (int, float)) and t
+                                    and v is not None else None)
+    cov = json.loads(row['covariance_json']) if row.get('covariance_json') else {}
+    try:
+        c = cov['q_y']['q_theta'] / (cov['q_y']['q_y'] * cov['q_theta']['q_theta']) ** 0.5
+        out['corr_q_y_q_theta'] = c if c == c else None
+    except (KeyError, TypeError, ZeroDivisionError, ValueError):
+        out['corr_q_y_q_theta'] = None
+    return out
 
 
 def fit_row(result: Any, *, job_key: str, bag: dict[str, Any], delay_mode: str,
@@ -207,4 +251,7 @@ def fit_row(result: Any, *, job_key: str, bag: dict[str, Any], delay_mode: str,
         'flags': ','.join(result.flags), 'message': result.message,
         'n_samples': result.n_samples, 'fixed_json': json.dumps(result.fixed),
         'options_json': json.dumps(options, default=str), 'software': software,
+        'covariance_json': json.dumps(getattr(result, 'covariance', {}) or {}),
+        'diagnostics_json': (json.dumps(result.diagnostics.to_dict())
+                             if getattr(result, 'diagnostics', None) is not None else None),
     }

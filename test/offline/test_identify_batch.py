@@ -7,6 +7,7 @@ runs in real worker processes, and on a real local Dask cluster on loopback.
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import shutil
@@ -199,6 +200,13 @@ def test_identify_cli_and_csv_export(bags, tmp_path, capsys):
         assert col in header
     with sqlite3.connect(store) as db:                   # a real database, documented schema
         assert db.execute('SELECT count(*) FROM fits').fetchone()[0] == 4
+        cov, diag = db.execute("SELECT covariance_json, diagnostics_json FROM fits WHERE "
+                               "model = 'G_I'").fetchone()
+    assert set(json.loads(cov)) == {'q_y', 'q_theta'}     # the whole covariance, kept
+    assert len(json.loads(diag)['acf']) == 25
+    rows = list(csv.DictReader(csv_path.open()))
+    assert all(r['truth_q_y'] and r['bias_q_y_percent'] for r in rows)  # virtual drivers
+    assert all(-1.0 <= float(r['corr_q_y_q_theta']) <= 1.0 for r in rows)
 
 
 def test_report_writes_the_chapter_5_figures_and_an_index(bags, tmp_path):
