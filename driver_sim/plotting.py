@@ -17,6 +17,7 @@ __all__ = [
     'plot_gains',
     'plot_prediction',
     'plot_residual_psd',
+    'plot_residual_tests',
     'plot_speed_vs_radius',
     'plot_speed_vs_width',
     'plot_weights_vs_speed',
@@ -125,6 +126,46 @@ def plot_prediction(distance_m: np.ndarray, steer_rad: np.ndarray, predicted_rad
     ax.plot(distance_m, np.rad2deg(steer_rad), 'k', lw=1.2, label='driver delta')
     ax.plot(distance_m, np.rad2deg(predicted_rad), lw=1.0, label=label)
     return _finish(ax, 'track distance S (m)', 'steer angle (deg)')
+
+
+def plot_residual_tests(diagnostics: Any, *, title: str = '') -> Any:
+    """Residual tests as MATLAB's ``resid`` draws them: the ACF of eps at lags 1..L and
+    its cross-correlation with each input at -L..L, both with the 99 % bounds.
+
+    Parameters
+    ----------
+    diagnostics : identification.diagnostics.ResidualDiagnostics
+        The tests of one fit or comparison.
+    title : str, optional
+        Title of the upper axes.
+
+    Returns
+    -------
+    matplotlib Axes
+        The upper (ACF) axes; ``.figure`` holds both.
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 6.0))
+    d = diagnostics
+    lags = np.arange(1, d.max_lag + 1)
+    top.vlines(lags, 0.0, d.acf, color='k', lw=1.2)
+    top.plot(lags, d.acf, 'ko', ms=3, label='autocorrelation of eps')
+    for ax in (top, bottom):
+        ax.axhspan(-d.bound_99, d.bound_99, color='tab:blue', alpha=0.15,
+                   label=f'99 % bounds (+-{d.bound_99:.3f}, N = {d.n_samples})')
+        ax.axhline(0.0, color='k', lw=0.5)
+    if title:
+        top.set_title(title, fontsize=9)
+    _finish(top, 'lag (samples)', 'r_eps(k) (-)')
+    for name, r in d.xcorr.items():
+        bottom.plot(d.lags, r, lw=1.0, label=name)
+    bottom.axvline(0.5, color='grey', lw=0.8, ls=':')
+    _finish(bottom, 'lag k (samples; k > 0: eps after the input, tested)',
+            'r_eps,u(k) (-)')
+    fig.tight_layout()
+    return top
 
 
 def plot_residual_psd(upsilon_rad: np.ndarray, sample_period_s: float, ar: Sequence[float],

@@ -27,6 +27,8 @@ COMMANDS = {
     'bag': ('bag', 'inspect a bag, or salvage one a killed recorder left'),
     'identify': ('identify', 'identify driver models from recorded trials (offline)'),
     'results': ('results', 'export or show a results store'),
+    'compare': ('compare', 'predict a stored fit on another trial: Xi, VAF, residual tests, '
+                'figure'),
     'validate': ('validate', 'reproduce the chapter-4 validation against Table 4.2'),
     'report': ('report', 'figures and an HTML index of a results store'),
     'speed-choice': ('speed_choice', 'fit the chapter-2 speed-choice models to curve trials'),

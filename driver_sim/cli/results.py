@@ -10,7 +10,7 @@ from driver_sim.errors import ConfigError
 from driver_sim.io.results_store import ResultsStore
 from driver_sim.offline.present import present
 
-__all__ = ['add_arguments', 'run']
+__all__ = ['add_arguments', 'fit_id', 'run']
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -22,7 +22,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     e.add_argument('--json', action='store_true', help='one JSON line')
     s = sub.add_parser('show', help='list the fits, or one fit in full (--id)')
     s.add_argument('--store', default='results.sqlite', help='results database')
-    s.add_argument('--id', type=arg_type(_fit_id), default=None, metavar='N',
+    s.add_argument('--id', type=fit_id, default=None, metavar='N',
                    help='one fit in full: parameters +- SE with units, truth and bias, '
                         'correlation, noise polynomials, Xi, VAF, AIC, residual tests')
     s.add_argument('--json', action='store_true', help='one JSON line')
@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fit_id(text: str) -> int:
+def _parse_fit_id(text: str) -> int:
     try:
         v = int(text)
     except ValueError:
@@ -72,3 +72,7 @@ def _fit_id(text: str) -> int:
         raise ConfigError(f'a fit id is a positive integer (the first column of `results '
                           f'show`), got {text!r}')
     return v
+
+
+#: A fit's id from the command line (argparse ``type=``: a bad one exits 2 naming it).
+fit_id = arg_type(_parse_fit_id)

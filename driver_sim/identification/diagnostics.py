@@ -31,7 +31,7 @@ import numpy.typing as npt
 from driver_sim.errors import ConfigError
 
 __all__ = ['Z_99', 'ResidualDiagnostics', 'autocorrelation', 'cross_correlation',
-           'residual_diagnostics', 'window_inputs']
+           'prediction_scores', 'residual_diagnostics', 'window_inputs']
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -42,8 +42,22 @@ DEFAULT_LAGS = 25
 
 
 def autocorrelation(x: npt.ArrayLike, max_lag: int) -> FloatArray:
-    """Normalised sample autocorrelation r(k) = sum x_t x_{t+k} / sum x_t^2, k = 0..max_lag
-    (x is centred first; the biased estimator, as ``resid`` and statsmodels' ``acf``)."""
+    """Normalised sample autocorrelation r(k) = sum x_t x_{t+k} / sum x_t^2.
+
+    x is centred first; the biased estimator, as ``resid`` and statsmodels' ``acf``.
+
+    Parameters
+    ----------
+    x : (n,) array_like
+        The signal.
+    max_lag : int
+        Largest lag, 0 < max_lag < n.
+
+    Returns
+    -------
+    (max_lag + 1,) ndarray
+        r(0) = 1, ..., r(max_lag).
+    """
     v = np.asarray(x, dtype=float)
     v = v - v.mean()
     den = float(v @ v)
@@ -54,8 +68,20 @@ def autocorrelation(x: npt.ArrayLike, max_lag: int) -> FloatArray:
 
 
 def cross_correlation(e: npt.ArrayLike, u: npt.ArrayLike, max_lag: int) -> FloatArray:
-    """r_eu(k) = sum e_{t+k} u_t / sqrt(sum e^2 sum u^2) for k = -max_lag..max_lag (both
-    centred): k > 0, e after u."""
+    """Normalised cross-correlation r_eu(k) = sum e_{t+k} u_t / sqrt(sum e^2 sum u^2).
+
+    Parameters
+    ----------
+    e, u : (n,) array_like
+        The two signals (centred first).
+    max_lag : int
+        Largest |k|, 0 < max_lag < n.
+
+    Returns
+    -------
+    (2 max_lag + 1,) ndarray
+        r(k) for k = -max_lag..max_lag; k > 0 means e after u (zeros if one is constant).
+    """
     a = np.asarray(e, dtype=float)
     b = np.asarray(u, dtype=float)
     if a.shape != b.shape or not 0 < max_lag < a.size:
@@ -131,7 +157,20 @@ class ResidualDiagnostics:
 
 def window_inputs(preview_offsets_m: FloatArray, lateral_velocity_mps: FloatArray,
                   yaw_rate_radps: FloatArray) -> dict[str, FloatArray]:
-    """The inputs tested against eps, over the same samples as eps."""
+    """The inputs tested against eps, over the same samples as eps.
+
+    Parameters
+    ----------
+    preview_offsets_m : (N, n_p + 1) ndarray
+        Preview offsets y_p0..y_pn [m].
+    lateral_velocity_mps, yaw_rate_radps : (N,) ndarray
+        Vehicle states v [m/s] and omega [rad/s].
+
+    Returns
+    -------
+    dict
+        ``y_p0``, ``y_p_mid``, ``y_p_end``, ``lateral_velocity``, ``yaw_rate``.
+    """
     p = np.asarray(preview_offsets_m, dtype=float)
     return {'y_p0': p[:, 0], 'y_p_mid': p[:, p.shape[1] // 2], 'y_p_end': p[:, -1],
             'lateral_velocity': np.asarray(lateral_velocity_mps, dtype=float),
@@ -150,6 +189,11 @@ def residual_diagnostics(eps: npt.ArrayLike, inputs: dict[str, FloatArray], *,
         Name -> (N,) signal over the same samples (`window_inputs`).
     max_lag : int, optional
         L (< N).
+
+    Returns
+    -------
+    ResidualDiagnostics
+        The ACF, the cross-correlations and the 99 % bound.
     """
     e = np.asarray(eps, dtype=float)
     lag = min(int(max_lag), e.size - 1)
@@ -157,3 +201,26 @@ def residual_diagnostics(eps: npt.ArrayLike, inputs: dict[str, FloatArray], *,
     return ResidualDiagnostics(
         int(e.size), lag, Z_99 / float(np.sqrt(e.size)), tuple(float(v) for v in acf),
         {k: tuple(float(x) for x in cross_correlation(e, u, lag)) for k, u in inputs.items()})
+
+
+def prediction_scores(target: npt.ArrayLike, upsilon: npt.ArrayLike, eps: npt.ArrayLike,
+                      ) -> tuple[float, float, float]:
+    """Xi(upsilon), Xi(eps) and VAF over one window (a fit's, or a model on another trial).
+
+    Parameters
+    ----------
+    target : (N,) array_like
+        Measured delta over the window [rad].
+    upsilon, eps : (N,) array_like
+        Prediction error and weighted prediction error [rad].
+
+    Returns
+    -------
+    xi_upsilon_deg, xi_eps_deg, vaf_percent : float
+        RMS of upsilon and of eps [deg], ``100 (1 - var(upsilon) / var(delta))`` [%].
+    """
+    d, u, e = (np.asarray(v, dtype=float) for v in (target, upsilon, eps))
+    var_t = float(np.var(d))
+    vaf = float(100.0 * (1.0 - np.var(u) / var_t)) if var_t > 0 else float('nan')
+    return (float(np.degrees(np.sqrt(np.mean(u * u)))),
+            float(np.degrees(np.sqrt(np.mean(e * e)))), vaf)

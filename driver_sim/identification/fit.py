@@ -34,13 +34,16 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import minimize
 
-from driver_sim.core.conventions import DEG_PER_RAD
 from driver_sim.core.driver_model import DriverParams, get_driver_model
 from driver_sim.core.lqr_driver import whole_steps
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
 from driver_sim.errors import ConfigError, DriverSimWarning, IdentificationError, ModelError
 from driver_sim.identification.data import IdentificationData
-from driver_sim.identification.diagnostics import residual_diagnostics, window_inputs
+from driver_sim.identification.diagnostics import (
+    prediction_scores,
+    residual_diagnostics,
+    window_inputs,
+)
 from driver_sim.identification.noise_model import (
     WHITE_NOISE_MODEL,
     NoiseModel,
@@ -288,9 +291,7 @@ def fit_driver_model(data: IdentificationData, model: str, *, delay_s: float = 0
     diagnostics = residual_diagnostics(eps, window_inputs(
         data.preview_offsets_m[start:], data.lateral_velocity_mps[start:],
         data.yaw_rate_radps[start:])) if eps.size > 2 else None
-    xi_ups = float(np.sqrt(np.mean(ups_w * ups_w)) * DEG_PER_RAD)
-    var_t = float(np.var(target))
-    vaf = float(100.0 * (1.0 - np.var(ups_w) / var_t)) if var_t > 0 else float('nan')
+    xi_ups, xi_eps, vaf = prediction_scores(target, ups_w, eps)
     margin = opts.bound_margin_dex
     if np.any(z <= lo + margin) or np.any(z >= hi - margin):
         flags.insert(0, 'at_bound')
@@ -317,7 +318,7 @@ def fit_driver_model(data: IdentificationData, model: str, *, delay_s: float = 0
     return FitResult(
         model=mdl.name, parameters=parameters, fixed=fixed, delay_s=candidates[j],
         noise_model=obj.noise, xi_upsilon_deg=xi_ups,
-        xi_eps_deg=float(np.sqrt(np.mean(eps * eps)) * DEG_PER_RAD), vaf_percent=vaf,
+        xi_eps_deg=xi_eps, vaf_percent=vaf,
         ljung_box_pvalue=_ljung_box_pvalue(eps, opts.ljung_box_lags, sum(obj.noise.order)),
         iterations=iterations, converged=converged, n_evals=obj.n_evals,
         wall_time_s=time.perf_counter() - started,

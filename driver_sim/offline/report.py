@@ -22,33 +22,22 @@ from typing import Any
 
 import numpy as np
 
-from driver_sim.core.driver_model import DriverParams
 from driver_sim.core.lqr_preview import driver_gains
 from driver_sim.errors import DriverSimError
 from driver_sim.io.results_store import ResultsStore
+from driver_sim.offline.stored_fit import driver_params_of
 
-__all__ = ['write_report']
+__all__ = ['save_figure', 'write_report']
 
 
-def _save(ax: Any, path: Path, title: str) -> str:
+def save_figure(ax: Any, path: Path, title: str) -> str:
+    """Title the axes, save its figure to `path` (PNG, 110 dpi), close it; the file name."""
     ax.set_title(title, fontsize=9)
     ax.figure.tight_layout()
     ax.figure.savefig(path, dpi=110)
     import matplotlib.pyplot as plt
     plt.close(ax.figure)
     return path.name
-
-
-def _params(row: dict[str, Any]) -> DriverParams:
-    fixed = json.loads(row.get('fixed_json') or '{}')
-    kw: dict[str, Any] = {'q_y': row['q_y'], 'q_theta': row['q_theta']}
-    for name in ('nms_freq_hz', 'nms_damping'):
-        value = row.get(name) if row.get(name) is not None else fixed.get(name)
-        if value is not None:
-            kw[name] = float(value)
-    if 'delay_states' in fixed:
-        kw['delay_states'] = int(fixed['delay_states'])
-    return DriverParams(row['model'], **kw)
 
 
 def write_report(store_path: str | Path, out_dir: str | Path, *, max_time_histories: int = 6,
@@ -92,15 +81,16 @@ def write_report(store_path: str | Path, out_dir: str | Path, *, max_time_histor
         for weight in ('q_y', 'q_theta'):
             for by in ('width_m', 'subject'):
                 name = f'weights_{model}_{weight}_by_{by}.png'
-                figs.append(_save(plotting.plot_weights_vs_speed(sel, weight, by=by),
+                figs.append(save_figure(plotting.plot_weights_vs_speed(sel, weight, by=by),
                                   out / name, f"{model}, tau'={d0:g} s: {weight} vs speed "
                                   f'by {by} (Figs 5.22-5.26)'))
     sections.append(('Identified weights vs speed', figs, ''))
     figs = []
     for model, rs in sorted(by_model.items()):
         if len({r['delay_s'] for r in rs}) > 1:
-            figs.append(_save(plotting.plot_xi_vs_delay(rs), out / f'xi_vs_delay_{model}.png',
-                              f"{model}: Xi(upsilon) vs tau' (Figs 5.2-5.5)"))
+            figs.append(save_figure(plotting.plot_xi_vs_delay(rs),
+                                    out / f'xi_vs_delay_{model}.png',
+                                    f"{model}: Xi(upsilon) vs tau' (Figs 5.2-5.5)"))
     sections.append(('Prediction error vs delay', figs,
                      '' if figs else 'No delay sweeps in this store (identify --delays).'))
     sections.append(('Time histories and noise models', _time_histories(
@@ -152,7 +142,7 @@ def _time_histories(rows: list[dict[str, Any]], out: Path, limit: int) -> list[s
                 allow_applied_steer='applied_steer' in (r.get('flags') or ''))
             with warnings.catch_warnings():
                 warnings.simplefilter('ignore')
-                pred = predict_steer(data, _params(r), delay_s=r['delay_s'])
+                pred = predict_steer(data, driver_params_of(r), delay_s=r['delay_s'])
         except (DriverSimError, OSError) as err:
             warnings.warn(f'no time history for {r["bag_path"]}: {err}', stacklevel=2)
             continue
@@ -162,14 +152,14 @@ def _time_histories(rows: list[dict[str, Any]], out: Path, limit: int) -> list[s
         k0 = pred.start_index
         window = slice(k0, min(k0 + int(15.0 / data.sample_period_s), steer.size))
         stem = f"{r['model']}_{r['speed_mps']:g}mps_trial{r['trial_index']}"
-        figs.append(_save(plotting.plot_prediction(
+        figs.append(save_figure(plotting.plot_prediction(
             dist[window], steer[window], pred.steer_wheel_angle_rad[window],
             label=f"{r['model']} delta' (Xi(upsilon) = {r['xi_upsilon_deg']:.2f} deg)"),
             out / f'history_{stem}.png', f"{r['model']} at {r['speed_mps']:g} m/s "
             f"(Figs 5.7-5.12)"))
         ups = (steer - pred.steer_wheel_angle_rad)[k0:]
         ups = ups[np.isfinite(ups)]
-        figs.append(_save(plotting.plot_residual_psd(
+        figs.append(save_figure(plotting.plot_residual_psd(
             ups, data.sample_period_s, json.loads(r['noise_ar_json'] or '[]'),
             json.loads(r['noise_ma_json'] or '[]')), out / f'psd_{stem}.png',
             f"{r['model']} at {r['speed_mps']:g} m/s: residual PSD and H' (Fig 4.13)"))
@@ -196,7 +186,7 @@ def _controllers(by_model: dict[str, list[dict[str, Any]]], out: Path) -> list[s
             for k in ('q_y', 'q_theta', 'nms_freq_hz', 'nms_damping'):
                 vals = [r[k] for r in sel if r.get(k) is not None]
                 mean[k] = float(np.mean(vals)) if vals else None
-            g = driver_gains(_params(mean), float(speed), warn=False)
+            g = driver_gains(driver_params_of(mean), float(speed), warn=False)
             times = g.preview_times_s
             gains.append(g.preview_gains)
             labels.append(f"{model} {{{mean['q_y']:.3g}, {mean['q_theta']:.3g}}}")
@@ -206,7 +196,7 @@ def _controllers(by_model: dict[str, list[dict[str, Any]]], out: Path) -> list[s
             ax = plotting.plot_gains(times, gains, labels)
             ax.text(0.98, 0.02, '\n'.join(state_lines), transform=ax.transAxes, fontsize=6,
                     ha='right', va='bottom', family='monospace')
-            figs.append(_save(ax, out / f'controllers_{speed:g}mps.png',
+            figs.append(save_figure(ax, out / f'controllers_{speed:g}mps.png',
                               f'Identified controllers at {speed:g} m/s, mean weights '
                               '(Figs 5.16-5.21)'))
     return figs
