@@ -52,9 +52,25 @@ def _group(rows: Iterable[dict[str, Any]], key: str, x: str, y: str,
     return out
 
 
+def _flagged(row: dict[str, Any]) -> bool:
+    return row.get('status') == 'flagged' or bool(row.get('flags'))
+
+
+def _truth(rows: Sequence[dict[str, Any]], name: str) -> float | None:
+    """The one true value of `name` the rows share (virtual drivers), else None."""
+    import json
+    values = {json.loads(r['truth_json']).get(name) for r in rows if r.get('truth_json')}
+    values.discard(None)
+    return float(values.pop()) if len(values) == 1 else None
+
+
 def plot_weights_vs_speed(rows: Sequence[dict[str, Any]], weight: str, *, by: str = 'width_m',
                           ax: Any = None) -> Any:
-    """Mean +- std of an identified weight vs speed, one line per `by` (Figs 5.22-5.26).
+    """Identified weight vs speed, one colour per `by` (Figs 5.22-5.26).
+
+    Each fit is a point with its own Gauss-Newton standard error as the error bar; the
+    line joins the means of the unflagged fits at each speed; flagged fits are grey
+    crosses, left out of the means; a virtual driver's true value is a dashed line.
 
     Parameters
     ----------
@@ -63,7 +79,7 @@ def plot_weights_vs_speed(rows: Sequence[dict[str, Any]], weight: str, *, by: st
     weight : str
         ``'q_y'`` or ``'q_theta'`` (or an NMS parameter).
     by : str, optional
-        Column that separates the lines (``width_m``, ``subject``).
+        Column that separates the groups (``width_m``, ``subject``).
     ax : matplotlib Axes, optional
         Where to draw.
 
@@ -71,23 +87,53 @@ def plot_weights_vs_speed(rows: Sequence[dict[str, Any]], weight: str, *, by: st
     -------
     matplotlib Axes
     """
+    from driver_sim.core.driver_model import parameter_unit
     ax = _axes(ax)
-    for label, by_speed in sorted(_group(rows, by, 'speed_mps', weight).items(),
-                                  key=lambda kv: str(kv[0])):
-        u = np.array(sorted(by_speed))
-        m = np.array([np.mean(by_speed[s]) for s in u])
-        sd = np.array([np.std(by_speed[s]) for s in u])
-        ax.errorbar(u, m, yerr=sd, marker='o', capsize=3, label=f'{by} = {label}')
-    return _finish(ax, 'speed U (m/s)', f"mean identified {weight}")
+    groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        if r.get(weight) is not None and r.get('speed_mps') is not None:
+            groups['-' if r.get(by) in (None, '') else str(r.get(by))].append(r)
+    n = len(groups)
+    flagged_drawn = False
+    for i, (label, rs) in enumerate(sorted(groups.items())):
+        dx = 0.25 * (i - (n - 1) / 2.0)          # groups side by side at each speed
+        good = [r for r in rs if not _flagged(r)]
+        bad = [r for r in rs if _flagged(r)]
+        se = [float(r.get(f'se_{weight}') or np.nan) for r in good]
+        bars = ax.errorbar([float(r['speed_mps']) + dx for r in good],
+                           [float(r[weight]) for r in good],
+                           yerr=np.nan_to_num(np.array(se, dtype=float)), fmt='o', ms=3.5,
+                           capsize=2, lw=0.8, label=f'{by} = {label} (+- SE)')
+        colour = bars[0].get_color()
+        speeds = sorted({float(r['speed_mps']) for r in good})
+        means = [np.mean([float(r[weight]) for r in good if float(r['speed_mps']) == u])
+                 for u in speeds]
+        if speeds:
+            ax.plot(np.array(speeds) + dx, means, '-', color=colour, alpha=0.6)
+        if bad:
+            ax.plot([float(r['speed_mps']) + dx for r in bad], [float(r[weight]) for r in bad],
+                    'x', color='grey', label=None if flagged_drawn else
+                    'flagged fit (not in the means)')
+            flagged_drawn = True
+    truth = _truth(rows, weight)
+    if truth is not None:
+        ax.axhline(truth, color='k', ls='--', lw=1.0, label=f'truth {truth:g}')
+    unit = parameter_unit(weight)
+    return _finish(ax, 'speed U (m/s)', f'identified {weight}' + (f' ({unit})' if unit else ''))
 
 
-def plot_xi_vs_delay(rows: Sequence[dict[str, Any]], *, ax: Any = None) -> Any:
+def plot_xi_vs_delay(rows: Sequence[dict[str, Any]], *, chosen_s: float | None = None,
+                     ax: Any = None) -> Any:
     """Mean prediction error Xi(upsilon) vs delay tau', one line per speed (Figs 5.2-5.5).
+
+    Flagged fits are left out of the means (their count is in the legend).
 
     Parameters
     ----------
     rows : sequence of dict
         Store rows of one model (a delay sweep).
+    chosen_s : float, optional
+        The delay the report chose (a vertical line).
     ax : matplotlib Axes, optional
         Where to draw.
 
@@ -96,10 +142,17 @@ def plot_xi_vs_delay(rows: Sequence[dict[str, Any]], *, ax: Any = None) -> Any:
     matplotlib Axes
     """
     ax = _axes(ax)
-    for speed, by_delay in sorted(_group(rows, 'speed_mps', 'delay_s',
+    good = [r for r in rows if not _flagged(r)]
+    for speed, by_delay in sorted(_group(good, 'speed_mps', 'delay_s',
                                          'xi_upsilon_deg').items()):
         d = np.array(sorted(by_delay))
         ax.plot(d, [np.mean(by_delay[v]) for v in d], marker='o', label=f'U = {speed:g} m/s')
+    if chosen_s is not None:
+        ax.axvline(chosen_s, color='k', ls=':', lw=1.0,
+                   label=f"chosen tau' = {chosen_s:g} s (lowest Xi(eps))")
+    n_bad = len(rows) - len(good)
+    if n_bad:
+        ax.plot([], [], ' ', label=f'{n_bad} flagged fits left out')
     return _finish(ax, "delay tau' (s)", 'mean Xi(upsilon) (deg)')
 
 

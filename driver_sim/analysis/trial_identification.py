@@ -163,12 +163,14 @@ def identification_data_from_trial(trial: TrialData, *, sample_period_s: float =
     rate = steer_rate_radps(steer, period, initial_rad=float(steer_q[0]) if prev else 0.0)
     n_p = int(round(preview_time_s / period))
     offsets = np.empty((tk.size, n_p + 1))
+    s_p0 = np.empty(tk.size)
     hint = None
     for k in range(tk.size):
         pv = preview_offsets(trial.road, float(x[k]), float(y[k]), float(yaw[k]),
                              speed_mps=speed, sample_period_s=period, preview_points=n_p,
                              s_hint_m=hint)
         offsets[k] = pv.offsets_m
+        s_p0[k] = pv.s_p0_m
         hint = next_search_hint_m(pv.s_p0_m, speed, period)
     meta: dict[str, Any] = {**info.to_dict(), 'bag_path': str(trial.path), 'skip_s': skip,
                             't0_s': float(tk[0]), 'steer_source': steer_source}
@@ -176,7 +178,7 @@ def identification_data_from_trial(trial: TrialData, *, sample_period_s: float =
         steer_wheel_angle_rad=steer, steer_wheel_rate_radps=rate,
         lateral_velocity_mps=states['lateral_velocity_mps'],
         yaw_rate_radps=states['yaw_rate_radps'], preview_offsets_m=offsets,
-        speed_mps=speed, sample_period_s=period, metadata=meta)
+        speed_mps=speed, sample_period_s=period, metadata=meta, s_m=s_p0)
 
 
 def _accepted_steer(trial: TrialData) -> tuple[FloatArray, FloatArray] | None:

@@ -12,7 +12,11 @@ __all__ = ['add_arguments', 'run']
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``driver-sim report``."""
-    p.add_argument('store', help='results database (driver-sim identify --store)')
+    p.add_argument('--store', default='results.sqlite',
+                   help='results database (driver-sim identify --store)')
+    p.add_argument('--delay-s', type=float, default=None, metavar='S',
+                   help="delay of the weight figures (default: per model, the tau' with the "
+                        'lowest mean Xi(eps) of its unflagged fits)')
     p.add_argument('--out', required=True, help='directory for index.html and the figures')
     p.add_argument('--validation', default=None,
                    help='a Table 4.2 comparison to include (docs/validation.md)')
@@ -26,6 +30,6 @@ def run(args: argparse.Namespace) -> int:
     from driver_sim.offline.report import write_report
 
     index = write_report(args.store, args.out, max_time_histories=args.time_histories,
-                         validation_md=args.validation)
+                         validation_md=args.validation, delay_s=args.delay_s)
     emit({'index': str(index)}, as_json=args.json, text=f'wrote {index}')
     return 0

@@ -32,7 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from driver_sim.core.nms import NmsParams, nms_simple_state_space
-from driver_sim.core.param_meta import param
+from driver_sim.core.param_meta import param, param_meta
 from driver_sim.core.vehicle_model import (
     DEFAULT_VEHICLE,
     VehicleParams,
@@ -47,6 +47,7 @@ __all__ = [
     'DriverParams',
     'InternalModel',
     'get_driver_model',
+    'parameter_unit',
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -382,3 +383,23 @@ def get_driver_model(name: str) -> DriverModel:
     except KeyError:
         raise ConfigError(f'unknown driver model {name!r}; valid models: '
                           f'{", ".join(DRIVER_MODELS)}') from None
+
+
+def parameter_unit(name: str) -> str:
+    """The unit of a DriverParams field, from its own metadata (``q_y`` -> ``1/m^2``).
+
+    Parameters
+    ----------
+    name : str
+        A field of DriverParams (``q_y``, ``q_theta``, ``nms_freq_hz``, ...).
+
+    Returns
+    -------
+    str
+        Its unit; ``''`` for a name DriverParams does not have.
+    """
+    for f in dataclasses.fields(DriverParams):
+        if f.name == name:
+            meta = param_meta(f)
+            return meta.unit if meta is not None else ''
+    return ''

@@ -59,6 +59,9 @@ class IdentificationData:
     nms_states : (n, 2) ndarray or None
         The driver's *internal* NMS states [delta, delta_dot] [rad, rad/s]. Only a
         simulation knows them (thesis chapter 4 validation); None for measured data.
+    s_m : (n,) ndarray or None
+        Where along the road each sample is, S_p0 (eq. 3.29) [m], when known (a bag):
+        figures draw against it. Not used by the numerics.
     metadata : dict
         Free-form description (source, seed, subject, ...); not used by the numerics.
 
@@ -78,6 +81,7 @@ class IdentificationData:
     sample_period_s: float
     nms_states: FloatArray | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
+    s_m: FloatArray | None = None
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.speed_mps) and self.speed_mps > 0.0):
@@ -111,7 +115,12 @@ class IdentificationData:
             if ns.shape != (n, 2):
                 raise ConfigError(f'nms_states must have shape ({n}, 2), got {ns.shape}')
             object.__setattr__(self, 'nms_states', ns)
-        for name in (*_SERIES, 'preview_offsets_m', 'nms_states'):
+        if self.s_m is not None:
+            sm = _frozen(self.s_m)
+            if sm.shape != (n,):
+                raise ConfigError(f's_m must have shape ({n},), got {sm.shape}')
+            object.__setattr__(self, 's_m', sm)
+        for name in (*_SERIES, 'preview_offsets_m', 'nms_states', 's_m'):
             arr = getattr(self, name)
             if arr is not None and not np.all(np.isfinite(arr)):
                 bad = int(np.sum(~np.isfinite(arr)))

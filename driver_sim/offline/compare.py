@@ -48,7 +48,9 @@ class Comparison:
     bag : Path
         The trial predicted.
     distance_m : (m,) ndarray
-        Track distance of the scored samples [m].
+        S along the road of the scored samples (S_p0, from the road's start) [m].
+    sample_period_s : float
+        T [s].
     measured_rad, predicted_rad : (m,) ndarray
         delta and delta' over the scored window [rad].
     xi_upsilon_deg, xi_eps_deg, vaf_percent : float
@@ -60,6 +62,7 @@ class Comparison:
     fit: dict[str, Any]
     bag: Path
     distance_m: FloatArray
+    sample_period_s: float
     measured_rad: FloatArray
     predicted_rad: FloatArray
     xi_upsilon_deg: float
@@ -120,6 +123,7 @@ def compare_fit(row: dict[str, Any], bag: str | Path, *,
     k0 = start + skip
     diag = residual_diagnostics(eps, window_inputs(
         data.preview_offsets_m[k0:], data.lateral_velocity_mps[k0:], data.yaw_rate_radps[k0:]))
-    distance = data.speed_mps * period * np.arange(k0, data.n_samples)
-    return Comparison(row, Path(bag), distance, measured[skip:], predicted[skip:], xi_u, xi_e,
-                      vaf, diag)
+    distance = (data.s_m[k0:] if data.s_m is not None     # S along the road, from its start
+                else data.speed_mps * period * np.arange(k0, data.n_samples))
+    return Comparison(row, Path(bag), distance, period, measured[skip:], predicted[skip:], xi_u,
+                      xi_e, vaf, diag)

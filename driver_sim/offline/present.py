@@ -8,28 +8,17 @@ VAF, AIC), the residual tests and how the fit ended.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 from typing import Any
 
-from driver_sim.core.driver_model import DriverParams
-from driver_sim.core.param_meta import param_meta
+from driver_sim.core.driver_model import parameter_unit as unit_of
 from driver_sim.identification.diagnostics import ResidualDiagnostics
 
 __all__ = ['IDENTIFIED', 'aic', 'present', 'unit_of']
 
 #: Parameters a fit may identify, in display order (store columns of the same names).
 IDENTIFIED = ('q_y', 'q_theta', 'nms_freq_hz', 'nms_damping')
-
-
-def unit_of(name: str) -> str:
-    """The unit of a driver parameter, from DriverParams' own metadata (``1/m^2``, ...)."""
-    for f in dataclasses.fields(DriverParams):
-        if f.name == name:
-            meta = param_meta(f)
-            return meta.unit if meta is not None else ''
-    return ''
 
 
 def _json(text: Any, default: Any) -> Any:

@@ -223,11 +223,12 @@ def test_report_writes_the_chapter_5_figures_and_an_index(bags, tmp_path):
     text = index.read_text()
     pngs = sorted(p.name for p in (tmp_path / 'report').glob('*.png'))
     for stem in ('weights_G_I_q_y_by_width_m', 'xi_vs_delay_G_I', 'history_G_I_20mps',
-                 'psd_G_I_20mps', 'controllers_20mps'):
+                 'psd_G_I_20mps', 'resid_G_I_20mps', 'controllers_20mps'):
         assert any(p.startswith(stem) for p in pngs), stem
     assert all((tmp_path / 'report' / p).stat().st_size > 5000 for p in pngs)
     assert all(p in text for p in pngs)
     assert '/nowhere is not a bag' in text                     # failed jobs are listed
+    assert 'the lowest mean Xi(eps) over the' in text           # the delay, and why
 
 
 def test_free_speed_trials_are_skipped_by_identify_not_failed(bags, tmp_path, capsys):
