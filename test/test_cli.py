@@ -206,3 +206,10 @@ def test_bag_info_gives_per_topic_counts_rates_qos_and_the_duration(capsys, tmp_
     assert main(['bag', 'info', str(tmp_path / 'bag')]) == 0
     text = capsys.readouterr().out
     assert 'over 11.950 s' in text and '/vehicle_state' in text and '20.0 Hz' in text
+
+
+def test_validate_reports_its_progress_in_plain_lines_when_not_on_a_terminal(capsys):
+    assert main(['validate', '--trials', '2', '--workers', '1', '--speed-mps', '20']) == 0
+    err = capsys.readouterr().err
+    assert 'validate: 1/2 trials (50 %)' in err and 'validate: 2/2 trials (100 %)' in err
+    assert '\r' not in err

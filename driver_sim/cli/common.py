@@ -6,8 +6,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import IO, Any, TypeVar
 
 import numpy as np
 
@@ -31,8 +32,8 @@ def arg_type(parse: Callable[[str], _T]) -> Callable[[str], _T]:
     convert.__name__ = parse.__name__        # argparse names the type in some messages
     return convert
 
-__all__ = ['add_driver_arguments', 'arg_type', 'driver_params_from', 'emit', 'load_vehicle',
-           'to_jsonable']
+__all__ = ['Progress', 'add_driver_arguments', 'arg_type', 'driver_params_from', 'emit',
+           'load_vehicle', 'to_jsonable']
 
 
 def add_driver_arguments(p: argparse.ArgumentParser, *, model_default: str = 'G_I') -> None:
@@ -87,3 +88,50 @@ def emit(data: dict[str, Any], *, as_json: bool, text: str) -> None:
         print(json.dumps(to_jsonable(data)))
     else:
         sys.stdout.write(text if text.endswith('\n') else text + '\n')
+
+
+class Progress:
+    """Progress of a long command: one redrawn bar on a terminal, a plain line every 10 %
+    elsewhere (logs, pipes). The one implementation every command uses.
+
+    Parameters
+    ----------
+    total : int
+        Units of work.
+    unit : str, optional
+        What they are (``frames``, ``jobs``, ``trials``, ``figures``).
+    label : str, optional
+        The command, at the start of each plain line.
+    stream : file, optional
+        Where it goes (default stderr).
+    """
+
+    def __init__(self, total: int, *, unit: str = 'steps', label: str = 'driver-sim',
+                 stream: IO[str] | None = None) -> None:
+        self.total, self.unit, self.label = total, unit, label
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = bool(getattr(self.stream, 'isatty', lambda: False)())
+        self.start = time.monotonic()
+        self._next_tenth = 1
+
+    def rate(self, done: int) -> float:
+        """Units per second so far."""
+        elapsed = time.monotonic() - self.start
+        return done / elapsed if elapsed > 0.0 else 0.0
+
+    def __call__(self, done: int) -> None:
+        """Report that `done` of the units are done."""
+        rate = self.rate(done)
+        eta = (self.total - done) / rate if rate > 0.0 else 0.0
+        if self.tty:
+            bar = '#' * int(30 * done / max(self.total, 1))
+            self.stream.write(f'\r[{bar:<30}] {done}/{self.total} {self.unit}  {rate:5.2f} '
+                              f'{self.unit}/s  ETA {eta:4.0f} s')
+            if done == self.total:
+                self.stream.write('\n')
+        elif done == self.total or done * 10 >= self._next_tenth * self.total:
+            self._next_tenth = done * 10 // max(self.total, 1) + 1
+            self.stream.write(f'{self.label}: {done}/{self.total} {self.unit} '
+                              f'({100 * done // max(self.total, 1)} %), {rate:.2f} '
+                              f'{self.unit}/s, ETA {eta:.0f} s\n')
+        self.stream.flush()

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from driver_sim.cli.common import arg_type, emit
+from driver_sim.cli.common import Progress, arg_type, emit
 from driver_sim.core.driver_model import DRIVER_MODELS, get_driver_model
 from driver_sim.errors import ConfigError
 from driver_sim.io.bag_paths import find_bags
@@ -58,14 +58,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--json', action='store_true', help='one JSON line at the end')
 
 
-def _progress(done: int, total: int, elapsed: float) -> None:
-    rate = done / elapsed if elapsed > 0 else 0.0
-    eta = (total - done) / rate if rate > 0 else 0.0
-    bar = '#' * int(30 * done / max(total, 1))
-    sys.stderr.write(f'\r[{bar:<30}] {done}/{total} jobs  {rate:.2f}/s  ETA {eta:5.0f} s')
-    if done == total:
-        sys.stderr.write('\n')
-    sys.stderr.flush()
+class _JobProgress:
+    """run_batch's ``progress(done, total, elapsed)`` into the one Progress bar."""
+
+    def __init__(self) -> None:
+        self.bar: Progress | None = None
+
+    def __call__(self, done: int, total: int, _elapsed: float) -> None:
+        if self.bar is None:
+            self.bar = Progress(total, unit='jobs', label='identify')
+        self.bar(done)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -94,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     store = ResultsStore(args.store)     # refuses an unwritable store before any fit
     try:
         summary = run_batch(jobs, store, workers=args.workers, scheduler=args.scheduler,
-                            progress=None if args.json else _progress)
+                            progress=None if args.json else _JobProgress())
         keys: set[str] = set()
         for job in jobs:
             keys.update(job.keys())

@@ -9,18 +9,17 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import sys
 import time
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
-from driver_sim.cli.common import emit
+from driver_sim.cli.common import Progress, emit
 from driver_sim.display.params import DisplayParams
 from driver_sim.display.replay import Replay, ReplayParams, ReplayTrack, replay_display_params
 from driver_sim.errors import ConfigError
 from driver_sim.io.trial_data import load_trial
 
-__all__ = ['Progress', 'add_arguments', 'run']
+__all__ = ['add_arguments', 'run']
 
 _REPLAY = {f.name: f for f in dataclasses.fields(ReplayParams)}
 _DISPLAY = {f.name: f for f in dataclasses.fields(DisplayParams)}
@@ -58,45 +57,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=_help(_REPLAY['end_s']))
     p.add_argument('--overlay', action='store_true', help=_help(_REPLAY['overlay']))
     p.add_argument('--json', action='store_true', help='one JSON line at the end')
-
-
-class Progress:
-    """A progress bar on a terminal (one line, redrawn), plain lines every 10 % elsewhere.
-
-    Parameters
-    ----------
-    total : int
-        Frames to render.
-    stream : file, optional
-        Where it goes (default stderr).
-    """
-
-    def __init__(self, total: int, stream: IO[str] | None = None) -> None:
-        self.total, self.stream = total, stream if stream is not None else sys.stderr
-        self.tty = bool(getattr(self.stream, 'isatty', lambda: False)())
-        self.start = time.monotonic()
-        self._next_tenth = 1
-
-    def rate(self, done: int) -> float:
-        """Frames per second so far."""
-        elapsed = time.monotonic() - self.start
-        return done / elapsed if elapsed > 0.0 else 0.0
-
-    def __call__(self, done: int) -> None:
-        rate = self.rate(done)
-        eta = (self.total - done) / rate if rate > 0.0 else 0.0
-        if self.tty:
-            bar = '#' * int(30 * done / max(self.total, 1))
-            self.stream.write(f'\r[{bar:<30}] {done}/{self.total} frames  {rate:5.1f} '
-                              f'frames/s  ETA {eta:4.0f} s')
-            if done == self.total:
-                self.stream.write('\n')
-        elif done == self.total or done * 10 >= self._next_tenth * self.total:
-            self._next_tenth = done * 10 // max(self.total, 1) + 1
-            self.stream.write(f'replay: {done}/{self.total} frames '
-                              f'({100 * done // max(self.total, 1)} %), {rate:.1f} frames/s, '
-                              f'ETA {eta:.0f} s\n')
-        self.stream.flush()
 
 
 def _check_target(args: argparse.Namespace) -> Path:
@@ -155,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
         writer = PngFrameWriter(target)
     from driver_sim.display.engine import Engine  # Panda3D only once all is checked
     engine = Engine(display)
-    progress = Progress(replay.n_frames) if not args.json else None
+    progress = (Progress(replay.n_frames, unit='frames', label='replay') if not args.json
+                else None)
     start = time.monotonic()
     try:
         with writer:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from driver_sim.cli.common import emit
+from driver_sim.cli.common import Progress, emit
 
 __all__ = ['add_arguments', 'run']
 
@@ -27,9 +27,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write the report."""
-    from driver_sim.offline.report import write_report
+    from driver_sim.offline.report import REPORT_SECTIONS, write_report
 
     index = write_report(args.store, args.out, max_time_histories=args.time_histories,
-                         validation_md=args.validation, delay_s=args.delay_s)
+                         validation_md=args.validation, delay_s=args.delay_s,
+                         progress=None if args.json else Progress(
+                             REPORT_SECTIONS, unit='sections', label='report'))
     emit({'index': str(index)}, as_json=args.json, text=f'wrote {index}')
     return 0

@@ -7,9 +7,11 @@ import argparse
 import multiprocessing
 import os
 import warnings
+from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
+from typing import Any
 
-from driver_sim.cli.common import emit
+from driver_sim.cli.common import Progress, emit
 from driver_sim.core.driver_model import DRIVER_MODELS
 from driver_sim.errors import DriverSimWarning
 from driver_sim.offline.batch import SINGLE_THREAD_ENV
@@ -42,10 +44,21 @@ def run(args: argparse.Namespace) -> int:
     workers = args.workers or os.cpu_count() or 1
     _quiet()
     ctx = multiprocessing.get_context('spawn')
+    bar = None if args.json else Progress(args.trials, unit='trials', label='validate')
     with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_quiet) as pool:
+
+        def in_order(fn: Callable[[Any], Any], specs: Iterable[Any]) -> list[Any]:
+            futures = [pool.submit(fn, s) for s in specs]
+            out = []
+            for k, f in enumerate(futures, 1):
+                out.append(f.result())
+                if bar is not None:
+                    bar(k)
+            return out
+
         res = validate(args.model, args.speed_mps, args.trials, args.seed,
                        noise_model=None if args.noise_model == 'arma' else 'white',
-                       map_fn=pool.map)
+                       map_fn=in_order)
     thesis = res.thesis
     rows = []
     for name in res.mu_err:

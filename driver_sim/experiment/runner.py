@@ -334,9 +334,17 @@ class ExperimentRunner:
                   f'width {trial.width_m:g} m, road seed {trial.road.seed}')
         started = time.monotonic()
         checked = False
+        tenth = 1                  # progress: a line each 10 % of the trial's time limit
         while not node.done:       # the vehicle ends the trial (time limit or end of road)
             group.check()
             node.spin(0.05)
+            limit = trial.time_limit_s
+            if node.started and limit > 0 and node.elapsed_s * 10 >= tenth * limit:
+                tenth = int(node.elapsed_s * 10 // limit) + 1
+                self._say(f'  trial {trial.index}: {node.elapsed_s:5.1f} s of '
+                          f'{"" if trial.speed_mps > 0 else "at most "}{limit:.1f} s '
+                          f'({min(100, int(100 * node.elapsed_s / limit))} %), '
+                          f'{time.monotonic() - started:.1f} s wall')
             if node.aborted:       # the subject pressed Esc or closed the window
                 return self._abort_trial(node, group, trial, t0_s, wall0)
             if node.started and self.session.steering == 'human' and not checked:

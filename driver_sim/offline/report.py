@@ -22,6 +22,7 @@ import html
 import json
 import warnings
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +33,10 @@ from driver_sim.errors import DriverSimError
 from driver_sim.io.results_store import ResultsStore
 from driver_sim.offline.stored_fit import driver_params_of
 
-__all__ = ['choose_delays', 'save_figure', 'write_report']
+__all__ = ['REPORT_SECTIONS', 'choose_delays', 'save_figure', 'write_report']
+
+#: Sections of the report, in order (what its progress counts).
+REPORT_SECTIONS = 5
 
 
 def save_figure(ax: Any, path: Path, title: str) -> str:
@@ -128,7 +132,8 @@ def _markdown_tables(text: str) -> str:
 
 def write_report(store_path: str | Path, out_dir: str | Path, *, max_time_histories: int = 6,
                  validation_md: str | Path | None = None,
-                 delay_s: float | None = None) -> Path:
+                 delay_s: float | None = None,
+                 progress: Callable[[int], None] | None = None) -> Path:
     """Write the report; returns the path of index.html.
 
     Parameters
@@ -143,6 +148,8 @@ def write_report(store_path: str | Path, out_dir: str | Path, *, max_time_histor
         A Table 4.2 comparison (docs/validation.md) to include.
     delay_s : float, optional
         The delay of the weight figures (default: per model, `choose_delays`).
+    progress : callable, optional
+        ``progress(done)`` after each of the `REPORT_SECTIONS` sections.
 
     Returns
     -------
@@ -181,6 +188,8 @@ def write_report(store_path: str | Path, out_dir: str | Path, *, max_time_histor
                                         out / name, f"{model}, tau'={d0:g} s: {weight} vs "
                                         f'speed by {by} (Figs 5.22-5.26)'))
     sections.append(('Identified weights vs speed', figs, ' '.join(notes)))
+    if progress is not None:
+        progress(len(sections))
     figs = []
     for model, rs in sorted(by_model.items()):
         if len({r['delay_s'] for r in rs}) > 1:
@@ -190,17 +199,25 @@ def write_report(store_path: str | Path, out_dir: str | Path, *, max_time_histor
                 f"{model}: Xi(upsilon) vs tau' (Figs 5.2-5.5)"))
     sections.append(('Prediction error vs delay', figs,
                      '' if figs else 'No delay sweeps in this store (identify --delays).'))
+    if progress is not None:
+        progress(len(sections))
     sections.append(('Time histories, noise models and residual tests', _time_histories(
         [r for r in rows if abs(float(r['delay_s']) - chosen.get(r['model'], (r['delay_s'],
                                                                             ''))[0]) < 1e-9],
         out, max_time_histories), 'Each at its model\'s chosen delay, over the whole trial '
         'after the warm-up; flagged fits are named so in the title.'))
+    if progress is not None:
+        progress(len(sections))
     sections.append(('Identified controllers', _controllers(by_model, out), ''))
+    if progress is not None:
+        progress(len(sections))
     table = ''
     if validation_md and Path(validation_md).exists():
         table = _markdown_tables(Path(validation_md).read_text())
     sections.append(('Validation (Table 4.2)', [], table or 'Not included '
                      '(pass --validation docs/validation.md).'))
+    if progress is not None:
+        progress(len(sections))
     parts = ['<!doctype html><html><head><meta charset="utf-8"><title>driver_sim report'
              '</title><style>body{font-family:sans-serif;max-width:1100px;margin:auto}'
              'img{max-width:48%;margin:1%}table{border-collapse:collapse}td,th{border:1px '

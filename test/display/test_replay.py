@@ -279,14 +279,15 @@ def _copy_without(src: Path, dst: Path, topic: str) -> None:
 def test_the_progress_bar_redraws_one_line_on_a_terminal_and_prints_tenths_elsewhere():
     import io
 
-    from driver_sim.cli.replay import Progress
+    from driver_sim.cli.common import Progress
 
     class Tty(io.StringIO):
         def isatty(self) -> bool:
             return True
 
     tty, plain = Tty(), io.StringIO()
-    bar, lines = Progress(50, tty), Progress(50, plain)
+    bar = Progress(50, unit='frames', label='replay', stream=tty)
+    lines = Progress(50, unit='frames', label='replay', stream=plain)
     for k in range(1, 51):
         bar(k)
         lines(k)

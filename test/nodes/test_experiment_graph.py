@@ -50,9 +50,10 @@ def _session(tmp: Path, *, driver: str = 'typical.yaml', trials: int = 1,
     return path
 
 
-def _run(tmp: Path, out: str, **kw: object) -> list:
+def _run(tmp: Path, out: str, *, said: list[str] | None = None, **kw: object) -> list:
     session = load_session(_session(tmp, **kw))
-    return ExperimentRunner(session, tmp / out, domain_id=new_domain_id()).run()
+    return ExperimentRunner(session, tmp / out, domain_id=new_domain_id(),
+                            progress=None if said is None else said.append).run()
 
 
 @pytest.fixture(scope='module')
@@ -137,8 +138,13 @@ def test_the_monitors_live_figures_follow_the_one_trial_summary(graph_run):
 
 
 def test_full_rate_lock_step_records_every_tick(tmp_path):
-    """With state_rate_hz = rate_hz, one state and one lateral error per 2 ms tick."""
-    o = _run(tmp_path, 'full', state_rate_hz=500.0)[0]
+    """With state_rate_hz = rate_hz, one state and one lateral error per 2 ms tick; the
+    runner says how far the trial is every 10 % of it."""
+    said: list[str] = []
+    o = _run(tmp_path, 'full', said=said, state_rate_hz=500.0)[0]
+    within = [line for line in said if line.startswith('  trial 0: ')]
+    assert len(within) >= 5 and within[-1].endswith(' s wall'), said
+    assert '(100 %)' in within[-1] or '(90 %)' in within[-1], within
     data = load_trial(o.bag_path)
     n_ticks = int(round(o.trial.duration_s / 0.002))
     assert data.stream('vehicle_state')['tick'].tolist() == list(range(n_ticks + 1))

@@ -219,7 +219,10 @@ def test_report_writes_the_chapter_5_figures_and_an_index(bags, tmp_path):
     store.add([{'job_key': 'broken', 'bag_path': '/nowhere', 'model': 'G_I',
                 'status': 'error', 'message': 'BagFormatError: /nowhere is not a bag'}])
     store.close()
-    index = write_report(tmp_path / 'r.sqlite', tmp_path / 'report', max_time_histories=1)
+    steps: list[int] = []
+    index = write_report(tmp_path / 'r.sqlite', tmp_path / 'report', max_time_histories=1,
+                         progress=steps.append)
+    assert steps == [1, 2, 3, 4, 5]                            # REPORT_SECTIONS
     text = index.read_text()
     pngs = sorted(p.name for p in (tmp_path / 'report').glob('*.png'))
     for stem in ('weights_G_I_q_y_by_width_m', 'xi_vs_delay_G_I', 'history_G_I_20mps',
