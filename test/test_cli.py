@@ -213,3 +213,14 @@ def test_validate_reports_its_progress_in_plain_lines_when_not_on_a_terminal(cap
     err = capsys.readouterr().err
     assert 'validate: 1/2 trials (50 %)' in err and 'validate: 2/2 trials (100 %)' in err
     assert '\r' not in err
+
+
+def test_validate_takes_the_noise_order_as_identify_does(capsys):
+    assert main(['validate', '--trials', '2', '--workers', '1', '--noise-order', 'white',
+                 '--json']) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out['noise_order'] == 'white'
+    with pytest.raises(SystemExit) as ex:
+        main(['validate', '--noise-order', '3'])
+    assert ex.value.code == 2
+    assert "noise order '3' is not nc/na" in capsys.readouterr().err

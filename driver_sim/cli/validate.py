@@ -9,12 +9,13 @@ import os
 import warnings
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 from typing import Any
 
-from driver_sim.cli.common import Progress, emit
+from driver_sim.cli.common import Progress, arg_type, emit
 from driver_sim.core.driver_model import DRIVER_MODELS
 from driver_sim.errors import DriverSimWarning
-from driver_sim.offline.batch import SINGLE_THREAD_ENV
+from driver_sim.offline.batch import SINGLE_THREAD_ENV, noise_order_changes, parse_noise_order
 
 __all__ = ['add_arguments', 'run']
 
@@ -25,10 +26,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--speed-mps', type=float, default=20.0, help='U [m/s] (thesis: 20, 50)')
     p.add_argument('--trials', type=int, default=50, help='roads (thesis: 50; 30 for NMS)')
     p.add_argument('--seed', type=int, default=0, help='root seed')
-    p.add_argument('--noise-model', choices=('arma', 'white'), default='arma',
-                   help="identified H' (arma) or H' = 1 (white, section 4.2.1.2)")
+    p.add_argument('--noise-order', type=arg_type(_table_or_order), default='table',
+                   help="the noise model H' as identify takes it: nc/na (e.g. 2/2), aic, "
+                        "bic or white (H' = 1, section 4.2.1.2); table: Table 4.2's "
+                        '(2/2 for G_I-G_V, 4/4 for G_VI-G_VIII)')
     p.add_argument('--workers', type=int, default=0, help='processes (default: one per core)')
     p.add_argument('--json', action='store_true', help='one JSON line')
+
+
+def _table_or_order(text: str) -> str:
+    return 'table' if text.strip().lower() == 'table' else parse_noise_order(text)
 
 
 def _quiet() -> None:
@@ -37,7 +44,7 @@ def _quiet() -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, identify, and print mu_err, sigma_err beside the thesis's row."""
-    from driver_sim.identification.validation import validate
+    from driver_sim.identification.validation import default_options, validate
 
     for k, v in SINGLE_THREAD_ENV.items():
         os.environ.setdefault(k, v)
@@ -57,8 +64,9 @@ def run(args: argparse.Namespace) -> int:
             return out
 
         res = validate(args.model, args.speed_mps, args.trials, args.seed,
-                       noise_model=None if args.noise_model == 'arma' else 'white',
-                       map_fn=in_order)
+                       map_fn=in_order, options=None if args.noise_order == 'table' else
+                       replace(default_options(args.model),
+                               **noise_order_changes(args.noise_order)))
     thesis = res.thesis
     rows = []
     for name in res.mu_err:
@@ -69,12 +77,12 @@ def run(args: argparse.Namespace) -> int:
                      'thesis_mu_err_percent': thesis.mu_err.get(name) if thesis else None,
                      'thesis_sigma_err_percent': thesis.sigma_err.get(name) if thesis else None})
     data = {'model': args.model, 'speed_mps': args.speed_mps, 'trials': res.trials,
-            'seed': args.seed, 'noise_model': args.noise_model, 'parameters': rows,
+            'seed': args.seed, 'noise_order': args.noise_order, 'parameters': rows,
             'flagged': res.n_flagged, 'flag_counts': res.flag_counts,
             'median_fit_time_s': res.median_wall_time_s,
             'thesis_figure': thesis.figure if thesis else None}
     lines = [f'{args.model} at {args.speed_mps:g} m/s, {res.trials} trials (seed {args.seed}, '
-             f"noise model {args.noise_model}); Table 4.2 row: "
+             f"noise order {args.noise_order}); Table 4.2 row: "
              f"{'Figure ' + thesis.figure if thesis else 'none'}",
              f"{'':14s}{'mu_err %':>18s}{'sigma_err %':>13s}{'thesis mu':>11s}"
              f"{'thesis sigma':>14s}"]

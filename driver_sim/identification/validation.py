@@ -44,6 +44,7 @@ __all__ = [
     'TrialSpec',
     'ValidationResult',
     'ValidationSetup',
+    'default_options',
     'run_validation_trial',
     'summarize_validation',
     'validate',
@@ -316,8 +317,23 @@ def summarize_validation(setup: ValidationSetup, fits: Iterable[FitResult],
         median_wall_time_s=float(np.median([f.wall_time_s for f in fits])), fits=fits)
 
 
-def _default_options(model: str) -> FitOptions:
-    order = (4, 4) if model in ('G_VI', 'G_VII', 'G_VIII') else (2, 2)
+def default_options(model: str) -> FitOptions:
+    """The identification settings of Table 4.2's rows for `model`: an identified noise
+    model of order [2/2] (G_I-G_V) or [4/4] (G_VI-G_VIII), at most 8 iterations, the NMS
+    states from the simulation.
+
+    Parameters
+    ----------
+    model : str
+        ``'G_I'`` ... ``'G_VIII'``.
+
+    Returns
+    -------
+    FitOptions
+        The settings.
+    """
+    name = get_driver_model(model).name
+    order = (4, 4) if name in ('G_VI', 'G_VII', 'G_VIII') else (2, 2)
     return FitOptions(noise_order=order, max_iterations=8, nms_states='true')
 
 
@@ -367,7 +383,7 @@ def validate(model: str, speed_mps: float, trials: int, seed: int, *,
     """
     if not (isinstance(trials, (int, np.integer)) and trials >= 2):
         raise ConfigError(f'trials must be an integer >= 2, got {trials!r}')
-    opts = options if options is not None else _default_options(get_driver_model(model).name)
+    opts = options if options is not None else default_options(model)
     if noise_model is not None:
         opts = replace(opts, noise_model=noise_model)
     if nms_states is not None:

@@ -185,16 +185,22 @@ def _bag_columns(info: TrialInfo | None, job: FitJob) -> dict[str, Any]:
             'truth_json': json.dumps(truth) if truth else None}
 
 
+def noise_order_changes(noise_order: str) -> dict[str, Any]:
+    """FitOptions fields of a checked `parse_noise_order` text (``identify`` and
+    ``validate`` both take ``--noise-order``)."""
+    if noise_order == 'white':
+        return {'noise_model': 'white', 'max_iterations': 1}
+    if '/' in noise_order:
+        nc, na = noise_order.split('/')
+        return {'noise_order': (int(nc), int(na))}
+    return {'noise_order': noise_order}
+
+
 def _options(job: FitJob) -> Any:
     from driver_sim.identification import FitOptions
 
-    if job.noise_order == 'white':
-        return FitOptions(noise_model='white', max_iterations=1)
-    order: tuple[int, int] | str = job.noise_order
-    if '/' in job.noise_order:
-        nc, na = job.noise_order.split('/')
-        order = (int(nc), int(na))
-    return FitOptions(noise_order=order, max_iterations=job.max_iterations)
+    return FitOptions(**{'max_iterations': job.max_iterations,
+                         **noise_order_changes(job.noise_order)})
 
 
 def run_job(job: FitJob) -> list[dict[str, Any]]:
