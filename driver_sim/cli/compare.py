@@ -32,13 +32,9 @@ def run(args: argparse.Namespace) -> int:
 
     store = ResultsStore(args.store, readonly=True)
     try:
-        rows = list(store.rows('id = ?', (args.id,)))
+        row = store.fit(args.id)
     finally:
         store.close()
-    if not rows:
-        raise ConfigError(f'{args.store} has no fit {args.id}; `driver-sim results show '
-                          f'--store {args.store}` lists their ids')
-    row = rows[0]
     if row['status'] == 'error':
         raise ConfigError(f'fit {args.id} of {args.store} failed ({row["message"]}); it has no '
                           'model to predict with')

@@ -38,11 +38,8 @@ def run(args: argparse.Namespace) -> int:
                  text=f'wrote {n} fits to {args.csv}')
             return 0
         if args.id is not None:
-            rows = list(store.rows('id = ?', (args.id,)))
-            if not rows:
-                raise ConfigError(f'{args.store} has no fit {args.id}; `driver-sim results '
-                                  f'show --store {args.store}` lists their ids')
-            emit({'fit': rows[0]}, as_json=args.json, text=present(rows[0]))
+            row = store.fit(args.id)
+            emit({'fit': row}, as_json=args.json, text=present(row))
             return 0
         rows = list(store.rows())
     finally:

@@ -195,6 +195,20 @@ class ResultsStore:
         for r in self._db.execute(sql, params):
             yield {'id': r[0], **dict.fromkeys(_NAMES), **dict(zip(self._have, r[1:]))}
 
+    def fit(self, fit_id: int) -> dict[str, Any]:
+        """The row of fit `fit_id` (its ``id``: the first column of ``results show``).
+
+        Raises
+        ------
+        ConfigError
+            If the store has no such fit (the message says how to list them).
+        """
+        rows = list(self.rows('id = ?', (int(fit_id),)))
+        if not rows:
+            raise ConfigError(f'{self.path} has no fit {fit_id}; `driver-sim results show '
+                              f'--store {self.path}` lists their ids')
+        return rows[0]
+
     def export_csv(self, path: str | Path) -> int:
         """Write every row to a CSV file (one row per fit, with the truth, bias and
         correlation columns of the module docstring); returns the number of rows."""
