@@ -19,6 +19,9 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>driver_sim_msgs</exec_depend>
+  <!-- launch/driver_sim.launch.py (a full ROS 2 install; not on the package index) -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
 
   <!-- Python packages by their rosdep keys (ros/rosdistro rosdep/python.yaml, read
        2026-08-22); the versions this repository is tested with: requirements/core.txt -->

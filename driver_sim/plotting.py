@@ -59,7 +59,11 @@ def _flagged(row: dict[str, Any]) -> bool:
 def _truth(rows: Sequence[dict[str, Any]], name: str) -> float | None:
     """The one true value of `name` the rows share (virtual drivers), else None."""
     import json
-    values = {json.loads(r['truth_json']).get(name) for r in rows if r.get('truth_json')}
+    values = set()
+    for r in rows:
+        truth = json.loads(r['truth_json']) if r.get('truth_json') else {}
+        if truth.get('model') in (None, r.get('model')):    # the fitted model's own truth
+            values.add(truth.get(name))
     values.discard(None)
     return float(values.pop()) if len(values) == 1 else None
 

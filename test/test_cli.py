@@ -224,3 +224,17 @@ def test_validate_takes_the_noise_order_as_identify_does(capsys):
         main(['validate', '--noise-order', '3'])
     assert ex.value.code == 2
     assert "noise order '3' is not nc/na" in capsys.readouterr().err
+
+
+def test_the_renamed_options_still_work_for_a_while_and_say_so(capsys, tmp_path):
+    from driver_sim.io.results_store import ResultsStore
+    assert main(['validate', '--trials', '2', '--workers', '1', '--noise-model', 'white',
+                 '--json']) == 0
+    out = capsys.readouterr()
+    assert json.loads(out.out)['noise_order'] == 'white' and 'deprecated' in out.err
+    store = ResultsStore(tmp_path / 'r.sqlite')
+    store.add([{'job_key': 'x', 'model': 'G_I', 'status': 'error', 'message': 'bad bag'}])
+    store.close()
+    assert main(['report', str(tmp_path / 'r.sqlite'), '--out', str(tmp_path / 'rep')]) == 0
+    assert 'positional STORE is deprecated' in capsys.readouterr().err
+    assert 'bad bag' in (tmp_path / 'rep' / 'index.html').read_text()

@@ -31,6 +31,10 @@ ROSDEP_KEYS = {
 }
 
 
+#: ROS packages the launch file imports that the PyPI wheels do not provide.
+LAUNCH_ONLY = ('launch', 'launch_ros')
+
+
 def _manifest() -> tuple[set[str], set[str], list[str]]:
     root = ET.parse(ROOT / 'package.xml').getroot()
     execs = {e.text.strip() for e in root.iter('exec_depend') if e.text}
@@ -45,7 +49,7 @@ def _manifest() -> tuple[set[str], set[str], list[str]]:
 def _third_party_imports() -> dict[str, str]:
     """Top-level module -> one file importing it, over every module of driver_sim."""
     found: dict[str, str] = {}
-    for path in sorted((ROOT / 'driver_sim').rglob('*.py')):
+    for path in sorted([*(ROOT / 'driver_sim').rglob('*.py'), *(ROOT / 'launch').glob('*.py')]):
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
             names = []
             if isinstance(node, ast.Import):
@@ -76,7 +80,8 @@ def test_every_imported_package_has_its_rosdep_key_or_is_listed_pip_only():
     missing = []
     for module, where in _third_party_imports().items():
         dists = _distributions().get(module, [])
-        if any(d.startswith('ros-') for d in dists) or module.endswith('_msgs'):
+        if any(d.startswith('ros-') for d in dists) or module.endswith('_msgs') or \
+                module in LAUNCH_ONLY:
             key = module                          # a ROS package: its own name
         else:
             dist = _distribution(module)
@@ -93,7 +98,7 @@ def test_every_imported_package_has_its_rosdep_key_or_is_listed_pip_only():
 
 def test_no_stale_python_keys_and_the_pip_only_ones_are_pinned():
     execs, _, pip_only = _manifest()
-    used = {_distribution(m) for m in _third_party_imports()}
+    used = {_distribution(m) for m in _third_party_imports() if m not in LAUNCH_ONLY}
     for dist, key in ROSDEP_KEYS.items():
         assert (key in execs) == (dist in used), f'{key}: declared {key in execs}, used ' \
                                                  f'{dist in used}'
@@ -106,6 +111,7 @@ def test_no_stale_python_keys_and_the_pip_only_ones_are_pinned():
 def test_ament_index_lookup_is_declared_and_the_test_keys_too():
     execs, _, _ = _manifest()
     assert 'ament_index_python' in execs            # experiment.processes finds the nodes
+    assert {'launch', 'launch_ros'} <= execs         # the launch file's
     root = ET.parse(ROOT / 'package.xml').getroot()
     tests = {e.text for e in root.iter('test_depend')}
     assert {'python3-pytest', 'python3-pytest-timeout'} <= tests

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from driver_sim.cli.common import Progress, emit
 
@@ -14,6 +15,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``driver-sim report``."""
     p.add_argument('--store', default='results.sqlite',
                    help='results database (driver-sim identify --store)')
+    p.add_argument('store_positional', nargs='?', default=None, metavar='STORE',
+                   help='deprecated: the store as a positional argument (use --store)')
     p.add_argument('--delay-s', type=float, default=None, metavar='S',
                    help="delay of the weight figures (default: per model, the tau' with the "
                         'lowest mean Xi(eps) of its unflagged fits)')
@@ -29,6 +32,10 @@ def run(args: argparse.Namespace) -> int:
     """Write the report."""
     from driver_sim.offline.report import REPORT_SECTIONS, write_report
 
+    if args.store_positional is not None:
+        print('driver-sim report: the positional STORE is deprecated; use --store',
+              file=sys.stderr)
+        args.store = args.store_positional
     index = write_report(args.store, args.out, max_time_histories=args.time_histories,
                          validation_md=args.validation, delay_s=args.delay_s,
                          progress=None if args.json else Progress(

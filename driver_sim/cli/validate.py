@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import os
+import sys
 import warnings
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
@@ -30,6 +31,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the noise model H' as identify takes it: nc/na (e.g. 2/2), aic, "
                         "bic or white (H' = 1, section 4.2.1.2); table: Table 4.2's "
                         '(2/2 for G_I-G_V, 4/4 for G_VI-G_VIII)')
+    p.add_argument('--noise-model', choices=('arma', 'white'), default=None,
+                   help='deprecated: --noise-order white (white) or table (arma)')
     p.add_argument('--workers', type=int, default=0, help='processes (default: one per core)')
     p.add_argument('--json', action='store_true', help='one JSON line')
 
@@ -48,6 +51,10 @@ def run(args: argparse.Namespace) -> int:
 
     for k, v in SINGLE_THREAD_ENV.items():
         os.environ.setdefault(k, v)
+    if args.noise_model is not None:
+        print('driver-sim validate: --noise-model is deprecated; use --noise-order',
+              file=sys.stderr)
+        args.noise_order = 'white' if args.noise_model == 'white' else 'table'
     workers = args.workers or os.cpu_count() or 1
     _quiet()
     ctx = multiprocessing.get_context('spawn')

@@ -56,8 +56,9 @@ diagnostics_json       TEXT     residual diagnostics: ACF of eps, its cross-corr
 The last two columns came later (`ADDED_COLUMNS`): a store written before them is read as
 it is (they are NULL) and gets them when it is opened for writing.
 
-`export_csv` adds, for virtual drivers (a truth), ``truth_<name>`` and ``bias_<name>_percent``
-= 100 (estimate - truth) / truth for each identified parameter, and ``corr_q_y_q_theta``.
+`export_csv` adds, for virtual drivers (a truth) fitted with their own model,
+``truth_<name>`` and ``bias_<name>_percent`` = 100 (estimate - truth) / truth for each
+identified parameter (empty for another model), and ``corr_q_y_q_theta``.
 """
 
 from __future__ import annotations
@@ -143,7 +144,14 @@ class ResultsStore:
         if not readonly:
             for c, t in COLUMNS:
                 if c in ADDED_COLUMNS and c not in have:
-                    self._db.execute(f'ALTER TABLE fits ADD COLUMN {c} {t}')
+                    try:
+                        self._db.execute(f'ALTER TABLE fits ADD COLUMN {c} {t}')
+                    except sqlite3.OperationalError as err:
+                        if 'duplicate column' not in str(err):   # another identify added it
+                            raise ConfigError(
+                                f'results store {self.path} has an older schema and cannot '
+                                f'be upgraded ({err}); fix its permissions or choose another '
+                                '--store; nothing was fitted') from err
                     have.add(c)
         self._have = tuple(c for c in _NAMES if c in have)
         missing = [c for c in _NAMES if c not in have and c not in ADDED_COLUMNS]
@@ -230,6 +238,8 @@ def _truth_columns(row: dict[str, Any]) -> dict[str, Any]:
     """truth_<p>, bias_<p>_percent (virtual drivers) and corr_q_y_q_theta of a row."""
     out: dict[str, Any] = {}
     truth = json.loads(row['truth_json']) if row.get('truth_json') else {}
+    if truth.get('model') not in (None, row.get('model')):
+        truth = {}                    # the driver is another model: no truth for this one
     for p in _PARAMETERS:
         t, v = truth.get(p), row.get(p)
         out[f'truth_{p}'] = t

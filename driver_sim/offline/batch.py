@@ -231,6 +231,9 @@ def run_job(job: FitJob) -> list[dict[str, Any]]:
                                             options=options)]
         software = software_version()
         opts = asdict(options) if hasattr(options, '__dataclass_fields__') else {}
+        # the cost window of a sweep or search starts after the longest delay (compare and
+        # the report's histories score a stored fit over the same window)
+        opts['window_delay_s'] = max(job.delays_s)
         rows = [fit_row(r, job_key=k, bag=_bag_columns(meta, job), delay_mode=job.mode,
                         noise_order=job.noise_order, options=opts, software=software)
                 for k, r in zip(keys, results)]

@@ -84,6 +84,13 @@ class Comparison:
                                      for k in self.diagnostics.xcorr}}
 
 
+def _window_delay_s(row: dict[str, Any]) -> float:
+    """The delay the fit's cost window started after: the longest of a sweep or search,
+    else its own."""
+    stored = json.loads(row.get('options_json') or '{}')
+    return max(float(stored.get('window_delay_s') or 0.0), float(row['delay_s']))
+
+
 def _options(row: dict[str, Any]) -> FitOptions:
     """The warm-up and NMS-state settings the fit used (defaults for older rows)."""
     stored = json.loads(row.get('options_json') or '{}')
@@ -113,7 +120,9 @@ def compare_fit(row: dict[str, Any], bag: str | Path, *,
         pred = predict_steer(data, driver_params_of(row), delay_s=float(row['delay_s']),
                              nms_states=opts.nms_states)
     period = data.sample_period_s
-    start = pred.start_index + int(round(opts.warmup_s / period))
+    # the fit's window: after the longest delay of its sweep or search (fit_driver_model)
+    extra = int(round((_window_delay_s(row) - float(row['delay_s'])) / period))
+    start = pred.start_index + extra + int(round(opts.warmup_s / period))
     skip = int(round(opts.noise_warmup_s / period))
     measured = data.steer_wheel_angle_rad[start:]
     predicted = pred.steer_wheel_angle_rad[start:]

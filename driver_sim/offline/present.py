@@ -26,8 +26,9 @@ def _json(text: Any, default: Any) -> Any:
 
 
 def aic(row: dict[str, Any]) -> float:
-    """Akaike's criterion of a fit, ``N ln(mean eps^2) + 2 d`` (no constant, as MATLAB's
-    ``aic``): d = identified parameters + noise polynomial coefficients."""
+    """Akaike's criterion of a fit, ``N ln(mean eps^2) + 2 d`` with d = identified
+    parameters + noise polynomial coefficients. Without the constant N (ln 2 pi + 1) of
+    MATLAB's raw ``aic``: compare it between fits of one trial, not with MATLAB's value."""
     n, xi = row.get('n_samples'), row.get('xi_eps_deg')
     if not n or xi is None or not xi > 0:
         return math.nan
@@ -35,6 +36,11 @@ def aic(row: dict[str, Any]) -> float:
     d += max(len(_json(row.get('noise_ar_json'), [1])) - 1, 0)
     d += max(len(_json(row.get('noise_ma_json'), [1])) - 1, 0)
     return float(n * math.log(math.radians(xi) ** 2) + 2 * d)
+
+
+def _num(value: Any, fmt: str) -> str:
+    """`value` formatted, or ``n/a`` (the store keeps NaN as NULL)."""
+    return format(value, fmt) if isinstance(value, (int, float)) and value == value else 'n/a'
 
 
 def _poly(coeffs: list[float]) -> str:
@@ -53,6 +59,8 @@ def present(row: dict[str, Any]) -> str:
     if row.get('status') == 'error':
         return '\n'.join(lines + [f"  error: {row.get('message')}"])
     truth = _json(row.get('truth_json'), {})
+    if truth.get('model') not in (None, row.get('model')):
+        truth = {}                # another model's truth: no bias to speak of
     for p in IDENTIFIED:
         v = row.get(p)
         if v is None:
@@ -75,9 +83,10 @@ def present(row: dict[str, Any]) -> str:
     ar, ma = _json(row.get('noise_ar_json'), [1.0]), _json(row.get('noise_ma_json'), [1.0])
     lines.append(f"  noise model H'(q) = C(q)/A(q), {row.get('noise_order')}: "
                  f'A(q) = {_poly(ar)}; C(q) = {_poly(ma)}')
-    lines.append(f"  Xi(upsilon) = {row.get('xi_upsilon_deg'):.3f} deg, Xi(eps) = "
-                 f"{row.get('xi_eps_deg'):.3f} deg, VAF = {row.get('vaf_percent'):.1f} %, "
-                 f"N = {row.get('n_samples')}, AIC = {aic(row):.1f}")
+    lines.append(f"  Xi(upsilon) = {_num(row.get('xi_upsilon_deg'), '.3f')} deg, Xi(eps) = "
+                 f"{_num(row.get('xi_eps_deg'), '.3f')} deg, VAF = "
+                 f"{_num(row.get('vaf_percent'), '.1f')} %, N = {row.get('n_samples')}, "
+                 f"AIC = {_num(aic(row), '.1f')}")
     diag = row.get('diagnostics_json')
     if diag:
         d = ResidualDiagnostics.from_dict(json.loads(diag))
@@ -85,7 +94,7 @@ def present(row: dict[str, Any]) -> str:
         lines.append(f'  residuals: ACF {100 * d.acf_outside:.0f} % of lags 1..{d.max_lag} '
                      f'outside the 99 % bounds (+-{d.bound_99:.3f}); cross-correlation with '
                      f'the inputs, lags 1..{d.max_lag} outside: {xc}')
-    lines.append(f"  Ljung-Box p = {row.get('ljung_box_pvalue'):.3g}; "
+    lines.append(f"  Ljung-Box p = {_num(row.get('ljung_box_pvalue'), '.3g')}; "
                  f"{row.get('iterations')} iterations, {row.get('n_evals')} evaluations, "
                  f"{'converged' if row.get('converged') else 'NOT converged'}; flags: "
                  f"{row.get('flags') or 'none'}")

@@ -70,7 +70,9 @@ def choose_delays(by_model: dict[str, list[dict[str, Any]]], delay_s: float | No
     """
     out: dict[str, tuple[float, str]] = {}
     for model, rs in sorted(by_model.items()):
-        delays = sorted({float(r['delay_s']) for r in rs if r.get('delay_s') is not None})
+        delays = sorted({float(r['delay_s']) for r in rs if r.get('delay_s') is not None
+                         and r.get('delay_mode') != 'search'}) or \
+            sorted({float(r['delay_s']) for r in rs if r.get('delay_s') is not None})
         if not delays:
             continue
         if delay_s is not None and any(abs(d - delay_s) < 1e-9 for d in delays):
@@ -80,10 +82,13 @@ def choose_delays(by_model: dict[str, list[dict[str, Any]]], delay_s: float | No
             out[model] = (delays[0], f"tau' = {delays[0]:g} s, the only delay fitted")
             continue
         # compare the delays on the same trials: those fitted unflagged at every delay
+        # one configuration per trial (the same noise order); a searched delay is a trial's
+        # own choice, not a delay to compare
         by_trial: dict[Any, dict[float, dict[str, Any]]] = defaultdict(dict)
         for r in rs:
-            if r.get('xi_eps_deg') is not None:
-                by_trial[r.get('bag_fingerprint') or r.get('bag_path')][float(r['delay_s'])] = r
+            if r.get('xi_eps_deg') is not None and r.get('delay_mode') != 'search':
+                key = (r.get('bag_fingerprint') or r.get('bag_path'), r.get('noise_order'))
+                by_trial[key].setdefault(float(r['delay_s']), r)
         common = [t for t in by_trial.values() if len(t) == len(delays)
                   and all(r.get('status') != 'flagged' for r in t.values())]
         basis = 'unflagged at every delay'
@@ -208,7 +213,7 @@ def write_report(store_path: str | Path, out_dir: str | Path, *, max_time_histor
         'after the warm-up; flagged fits are named so in the title.'))
     if progress is not None:
         progress(len(sections))
-    sections.append(('Identified controllers', _controllers(by_model, out), ''))
+    sections.append(('Identified controllers', _controllers(by_model, out, chosen), ''))
     if progress is not None:
         progress(len(sections))
     table = ''
@@ -275,7 +280,8 @@ def _time_histories(rows: list[dict[str, Any]], out: Path, limit: int) -> list[s
     return figs
 
 
-def _controllers(by_model: dict[str, list[dict[str, Any]]], out: Path) -> list[str]:
+def _controllers(by_model: dict[str, list[dict[str, Any]]], out: Path,
+                 chosen: dict[str, tuple[float, str]]) -> list[str]:
     from driver_sim import plotting
 
     figs = []
@@ -286,11 +292,12 @@ def _controllers(by_model: dict[str, list[dict[str, Any]]], out: Path) -> list[s
         times = None
         state_lines = []
         for model, rs in sorted(by_model.items()):
-            at_speed = [r for r in rs if r['speed_mps'] == speed and r['q_y']]
-            if not at_speed:
+            d0 = chosen.get(model, (None, ''))[0]      # the weight figures' delay, unflagged
+            sel = [r for r in rs if r['speed_mps'] == speed and r['q_y']
+                   and r.get('status') != 'flagged' and d0 is not None
+                   and abs(float(r['delay_s']) - d0) < 1e-9]
+            if not sel:
                 continue
-            delays = [r['delay_s'] for r in at_speed]
-            sel = [r for r in at_speed if r['delay_s'] == max(set(delays), key=delays.count)]
             mean = dict(sel[0])
             for k in ('q_y', 'q_theta', 'nms_freq_hz', 'nms_damping'):
                 vals = [r[k] for r in sel if r.get(k) is not None]

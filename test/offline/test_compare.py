@@ -72,3 +72,34 @@ def test_a_missing_or_failed_fit_is_named(fitted, capsys, tmp_path):
     assert main(['compare', str(tmp_path / 'nobag'), '--store', str(d / 'r.sqlite'), '--id',
                  str(row['id'])]) != 0
     assert 'nobag' in capsys.readouterr().err
+
+
+def test_a_swept_fit_is_scored_over_its_sweep_s_window(fitted, capsys):
+    """A sweep scores every delay after the longest one (fit_delay_sweep): compare of its
+    shorter-delay fit on its own trial still gives the fit's own figures."""
+    d, _ = fitted
+    store = d / 'sweep.sqlite'
+    assert main(['identify', str(d / 'bags' / 'b1'), '--models', 'G_I', '--delays', '0.1,0.3',
+                 '--store', str(store), '--workers', '1']) == 0
+    s = ResultsStore(store, readonly=True)
+    (short,) = [r for r in s.rows() if r['delay_s'] == pytest.approx(0.1)]
+    s.close()
+    capsys.readouterr()
+    assert main(['compare', str(d / 'bags' / 'b1'), '--store', str(store), '--id',
+                 str(short['id']), '--json']) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out['n_samples'] == short['n_samples']
+    assert out['xi_upsilon_deg'] == pytest.approx(short['xi_upsilon_deg'], rel=1e-9)
+
+
+def test_truth_and_bias_are_for_the_driver_s_own_model_only(fitted, tmp_path):
+    import csv
+
+    d, row = fitted
+    store = ResultsStore(tmp_path / 'm.sqlite')
+    store.add([{**{k: v for k, v in row.items() if k != 'id'}, 'job_key': 'other',
+                'model': 'G_II'}])
+    store.export_csv(tmp_path / 'm.csv')
+    store.close()
+    (r,) = list(csv.DictReader((tmp_path / 'm.csv').open()))
+    assert r['model'] == 'G_II' and r['truth_q_y'] == '' and r['bias_q_y_percent'] == ''
