@@ -238,7 +238,11 @@ def test_wheel_angle_frames_drive_the_vehicle_state(nodes, probe):
     try:
         probe.spin_until(lambda: states and not states[-1].steer_input_stale, 10.0,
                          'the wheel steering the vehicle')
-        # from a state whose angle a recorded frame carried on: past what came before record()
+        # only states after 0.5 s of recorded frames: a loaded bridge may still be
+        # forwarding the few frames sent before record() (a sine revisits their angles, so
+        # one could pass for a recorded one and the states after it would not be)
+        probe.spin_until(lambda: em.device.trace()['t_s'].size >= 250, 10.0,
+                         '0.5 s of recorded wheel frames')
         n = len(states)
         probe.spin_until(lambda: sum(not s.steer_input_stale for s in states[n:]) > 600, 60.0,
                          '600 fresh states')
@@ -249,7 +253,9 @@ def test_wheel_angle_frames_drive_the_vehicle_state(nodes, probe):
     fresh = [s for s in states[n:] if not s.steer_input_stale]
     fresh = fresh[next(i for i, s in enumerate(fresh) if s.steer_wheel_angle_rad in on_wire):]
     assert len(fresh) > 500
-    assert all(s.steer_wheel_angle_rad in on_wire for s in fresh)      # exactly the wheel's
+    off = [(i, s.steer_wheel_angle_rad) for i, s in enumerate(fresh)
+           if s.steer_wheel_angle_rad not in on_wire]
+    assert not off, f'{len(off)} of {len(fresh)} states with an angle no frame carried: {off[:5]}'
     angles = np.array([s.steer_wheel_angle_rad for s in fresh])
     assert angles.max() > 0.15 and angles.min() < -0.15
     assert any(abs(s.yaw_rate_radps) > 0.01 for s in fresh)
