@@ -205,7 +205,10 @@ def test_identify_cli_and_csv_export(bags, tmp_path, capsys):
     assert set(json.loads(cov)) == {'q_y', 'q_theta'}     # the whole covariance, kept
     assert len(json.loads(diag)['acf']) == 25
     rows = list(csv.DictReader(csv_path.open()))
-    assert all(r['truth_q_y'] and r['bias_q_y_percent'] for r in rows)  # virtual drivers
+    own = [r for r in rows if r['model'] == 'G_I']         # the virtual driver's own model
+    assert len(own) == 2 and all(r['truth_q_y'] and r['bias_q_y_percent'] for r in own)
+    other = [r for r in rows if r['model'] == 'G_II']      # no truth for another model
+    assert len(other) == 2 and not any(r['truth_q_y'] or r['bias_q_y_percent'] for r in other)
     assert all(-1.0 <= float(r['corr_q_y_q_theta']) <= 1.0 for r in rows)
 
 
