@@ -238,3 +238,13 @@ def test_the_renamed_options_still_work_for_a_while_and_say_so(capsys, tmp_path)
     assert main(['report', str(tmp_path / 'r.sqlite'), '--out', str(tmp_path / 'rep')]) == 0
     assert 'positional STORE is deprecated' in capsys.readouterr().err
     assert 'bad bag' in (tmp_path / 'rep' / 'index.html').read_text()
+
+
+def test_experiment_run_refuses_a_bad_max_duration_before_any_node_starts(capsys):
+    from driver_sim.cli import main as cli_main
+
+    for bad in ('-1', '0', 'nan'):
+        code = cli_main(['experiment', 'run', 'params/experiments/chapter2_speed_choice_virtual'
+                         '.yaml', '--max-duration-s', bad])
+        assert code == 2
+        assert '--max-duration-s must be a number > 0' in capsys.readouterr().err

@@ -10,12 +10,14 @@ aborted trial's marked ``aborted``); 130 interrupted (Ctrl-C).
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import math
 from pathlib import Path
 from typing import Any
 
 from driver_sim.analysis.trial_summary import trial_summary
 from driver_sim.cli.common import emit
-from driver_sim.errors import DriverSimError
+from driver_sim.errors import ConfigError, DriverSimError
 from driver_sim.experiment.session import STEERING_SOURCES, load_session
 from driver_sim.io.bag import STORAGES
 from driver_sim.io.params_file import params_for, vehicle_from_mapping
@@ -39,6 +41,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help='speed choice of the virtual driver in free-speed trials '
                         '(params/drivers/speed_choice_table_2_1.yaml)')
     r.add_argument('--trials', type=int, default=None, help='run only the first N trials')
+    r.add_argument('--max-duration-s', type=float, default=None, metavar='S',
+                   help='end each free-speed trial (speed_mps: 0) after S s of simulated '
+                        "time instead of the session's max_duration_s (a quick check of a "
+                        'set-up on part of a long course)')
     r.add_argument('--storage', choices=tuple(STORAGES), default='mcap', help='bag storage')
     r.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID (random)')
     r.add_argument('--stall-timeout-s', type=float, default=None, metavar='S',
@@ -60,8 +66,15 @@ def run(args: argparse.Namespace) -> int:
                                  ('driver', args.driver),
                                  ('speed_choice', args.speed_choice),
                                  ('stall_timeout_s', args.stall_timeout_s)) if v is not None}
-    if args.trials is not None:
-        changes['trials'] = session.trials[:args.trials]
+    trials = session.trials if args.trials is None else session.trials[:args.trials]
+    if args.max_duration_s is not None:
+        limit = args.max_duration_s
+        if not (math.isfinite(limit) and limit > 0.0):
+            raise ConfigError(f'--max-duration-s must be a number > 0 [s], got {limit!r}')
+        trials = tuple(dataclasses.replace(t, max_duration_s=limit) if t.speed_mps <= 0.0
+                       else t for t in trials)
+    if trials is not session.trials:
+        changes['trials'] = trials
     session = session.replace(**changes) if changes else session
     runner = ExperimentRunner(session, args.out, domain_id=args.domain_id,
                               storage=args.storage,
