@@ -75,6 +75,16 @@ class Road:
     _lists: tuple[list[float], ...] = field(init=False, repr=False, compare=False)
     _xy_lists: tuple[list[float], ...] = field(init=False, repr=False, compare=False)
 
+    @classmethod
+    def from_message(cls, msg: Any) -> Road:
+        """The road of a ``driver_sim_msgs/Road`` message: any object with its fields
+        (``s_m``, ``heading_rad``, ``width_m``, ``x0_m``, ``y0_m``, ``name``,
+        ``metadata_json``), an rclpy message in a node or a rosbags one from a bag."""
+        import json
+
+        return cls(np.asarray(msg.s_m), np.asarray(msg.heading_rad), np.asarray(msg.width_m),
+                   msg.x0_m, msg.y0_m, msg.name, json.loads(msg.metadata_json or '{}'))
+
     def __post_init__(self) -> None:
         s = np.asarray(self.s_m, dtype=float).ravel()
         psi = np.asarray(self.heading_rad, dtype=float).ravel()

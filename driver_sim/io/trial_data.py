@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,7 +15,7 @@ from driver_sim.errors import BagFormatError
 from driver_sim.io.bag import iter_raw, read_bag_metadata, typestore
 from driver_sim.trial_info import TrialInfo
 
-__all__ = ['TrialData', 'load_trial']
+__all__ = ['TrialData', 'load_trial', 'streams_from_rows']
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -115,21 +114,28 @@ def load_trial(path: str | Path, *, topics: tuple[str, ...] | None = None) -> Tr
     except Exception as err:   # rosbags raises many types on damaged files
         raise BagFormatError(f'{p} cannot be read ({type(err).__name__}: {err}); if the '
                              f'recorder was killed, run `driver-sim bag salvage {p}`') from err
+    road = Road.from_message(road_msg) if road_msg is not None else None
+    return TrialData(p, meta.trial or TrialInfo(), road, streams_from_rows(rows), counts)
+
+
+def streams_from_rows(rows: dict[str, list[tuple[float, Any]]]) -> dict[str, dict[str, Any]]:
+    """topic -> {field -> array} of (stamp [s], message) rows, sorted by stamp.
+
+    The one conversion from messages to a trial's arrays: `load_trial` gives it the
+    messages of a bag (rosbags), the online identifier (`driver_sim.online`) the rclpy
+    messages it received, so both identify from the same arrays. Topics `TrialData`
+    does not know are left out.
+    """
     streams = {}
     for topic, items in rows.items():
         if topic not in _FIELDS:
             continue
-        items.sort(key=lambda r: r[0])
-        cols = {'time_s': np.array([r[0] for r in items])}
+        items = sorted(items, key=lambda r: r[0])
+        cols = {'time_s': np.array([r[0] for r in items], dtype=float)}
         for name in _FIELDS[topic]:
             cols[name] = np.array([getattr(r[1], name) for r in items])
         if topic == 'driver_internals':
             cols['preview_offsets_m'] = np.array([np.asarray(r[1].preview_offsets_m)
                                                   for r in items])
         streams[topic] = cols
-    road = None
-    if road_msg is not None:
-        road = Road(np.asarray(road_msg.s_m), np.asarray(road_msg.heading_rad),
-                    np.asarray(road_msg.width_m), road_msg.x0_m, road_msg.y0_m, road_msg.name,
-                    json.loads(road_msg.metadata_json or '{}'))
-    return TrialData(p, meta.trial or TrialInfo(), road, streams, counts)
+    return streams

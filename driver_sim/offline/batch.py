@@ -29,8 +29,8 @@ from driver_sim.io.results_store import ResultsStore, fit_row
 from driver_sim.provenance import software_version
 from driver_sim.trial_info import TrialInfo
 
-__all__ = ['BatchSummary', 'FitJob', 'bag_fingerprint', 'make_jobs', 'parse_noise_order',
-           'run_batch', 'run_job', 'split_free_speed']
+__all__ = ['BatchSummary', 'FitJob', 'bag_fingerprint', 'fit_trial', 'make_jobs',
+           'parse_noise_order', 'run_batch', 'run_job', 'split_free_speed']
 
 #: Environment for worker processes: one BLAS thread each (the fits are small products).
 SINGLE_THREAD_ENV = {'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1',
@@ -196,19 +196,65 @@ def noise_order_changes(noise_order: str) -> dict[str, Any]:
     return {'noise_order': noise_order}
 
 
-def _options(job: FitJob) -> Any:
+def _options(job: FitJob, initial: dict[str, float] | None = None) -> Any:
     from driver_sim.identification import FitOptions
 
-    return FitOptions(**{'max_iterations': job.max_iterations,
-                         **noise_order_changes(job.noise_order)})
+    changes: dict[str, Any] = {'max_iterations': job.max_iterations,
+                               **noise_order_changes(job.noise_order)}
+    if initial:                # a warm start (FitOptions fills in the other defaults)
+        changes['initial'] = dict(initial)
+    return FitOptions(**changes)
+
+
+def fit_trial(trial: Any, job: FitJob, *, skip_s: float | None = None,
+              initial: dict[str, float] | None = None) -> tuple[list[Any], Any, Any]:
+    """Fit `job`'s model to a trial's arrays: the one identification path.
+
+    ``driver-sim identify`` (`run_job`, a bag read by ``io.trial_data.load_trial``) and the
+    online identifier (``driver_sim.online``, the messages it received) both call this, so
+    the same data give the same estimate.
+
+    Parameters
+    ----------
+    trial : io.trial_data.TrialData
+        The trial's streams, road and metadata.
+    job : FitJob
+        Model, delays and options (its ``bag`` is not read).
+    skip_s : float, optional
+        Leading data to leave out [s] (default the trial's warm-up; a moving window gives
+        more).
+    initial : dict, optional
+        Start the search here instead of the options' defaults (a warm start).
+
+    Returns
+    -------
+    (results, data, options)
+        The FitResults (one per delay of a sweep), the IdentificationData fitted and the
+        FitOptions used.
+    """
+    from driver_sim.analysis.trial_identification import identification_data_from_trial
+    from driver_sim.identification import fit_delay_sweep, fit_driver_model
+
+    data = identification_data_from_trial(trial, skip_s=skip_s,
+                                          allow_applied_steer=job.allow_applied_steer)
+    options = _options(job, initial)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')   # doubtful fits are flagged in the results
+        if job.mode == 'sweep':
+            results = list(fit_delay_sweep(data, job.model, job.delays_s, options=options))
+        elif job.mode == 'search':
+            results = [fit_driver_model(data, job.model, delay_candidates_s=job.delays_s,
+                                        options=options)]
+        else:
+            results = [fit_driver_model(data, job.model, delay_s=job.delays_s[0],
+                                        options=options)]
+    return results, data, options
 
 
 def run_job(job: FitJob) -> list[dict[str, Any]]:
     """Run one job in this process; returns its store rows (an error row on failure)."""
     for k, v in SINGLE_THREAD_ENV.items():
         os.environ.setdefault(k, v)
-    from driver_sim.analysis.trial_identification import identification_data_from_trial
-    from driver_sim.identification import fit_delay_sweep, fit_driver_model
     from driver_sim.io.trial_data import load_trial
 
     keys = job.keys()
@@ -216,19 +262,7 @@ def run_job(job: FitJob) -> list[dict[str, Any]]:
     try:
         trial = load_trial(job.bag)
         meta = trial.metadata
-        data = identification_data_from_trial(trial,
-                                              allow_applied_steer=job.allow_applied_steer)
-        options = _options(job)
-        with warnings.catch_warnings():
-            warnings.simplefilter('ignore')   # doubtful fits are flagged in the rows
-            if job.mode == 'sweep':
-                results = list(fit_delay_sweep(data, job.model, job.delays_s, options=options))
-            elif job.mode == 'search':
-                results = [fit_driver_model(data, job.model, delay_candidates_s=job.delays_s,
-                                            options=options)]
-            else:
-                results = [fit_driver_model(data, job.model, delay_s=job.delays_s[0],
-                                            options=options)]
+        results, data, options = fit_trial(trial, job)
         software = software_version()
         opts = asdict(options) if hasattr(options, '__dataclass_fields__') else {}
         # the cost window of a sweep or search starts after the longest delay (compare and
