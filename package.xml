@@ -33,10 +33,11 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-pygame</exec_depend>
-  <!-- pip-only: statsmodels mcap dask panda3d av
+  <!-- pip-only: statsmodels mcap dask panda3d av rich
        These have no rosdep key (2026-08-22); after `rosdep install`, run
        `pip install -r requirements/core.txt` (statsmodels: ARMAX noise models, mcap: bag
-       salvage, dask: cluster batches, panda3d: the driver display, av: replay video). -->
+       salvage, dask: cluster batches, panda3d: the driver display, av: replay video,
+       rich: the live view of `driver-sim watch`). -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>

@@ -15,4 +15,5 @@ NODES: dict[str, str] = {
     'wheel_emulator': 'driver_sim.nodes.wheel_emulator_node:main',
     'can_bridge_emulated': 'driver_sim.nodes.can_bridge_emulated_node:main',
     'driver_display': 'driver_sim.nodes.driver_display_node:main',
+    'driver_identifier': 'driver_sim.nodes.driver_identifier_node:main',
 }

@@ -145,6 +145,7 @@ _MSGS = 'driver_sim_msgs/msg/'
 _VEHICLE, _DRIVER = 'vehicle_dynamics', 'virtual_driver'
 _MONITOR, _RECORDER = 'lateral_error_monitor', 'recorder'
 _BRIDGE, _DISPLAY = 'can_bridge', 'driver_display'
+_IDENTIFIER = 'driver_identifier'
 
 #: The human's input nodes: they publish streams the run's readers wait for (the bag must
 #: have them from the start) but acknowledge nothing, so they hold no ``ready`` themselves.
@@ -158,11 +159,12 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic('road', _MSGS + 'Road', 'latched', 'once per trial (road_server)'),
     Topic('vehicle_state', _MSGS + 'VehicleState', 'stream',
           '500 Hz real time; state_rate_hz and every driver instant accelerated',
-          publishers=(_VEHICLE,), subscribers=(_MONITOR, _RECORDER)),
+          publishers=(_VEHICLE,), subscribers=(_MONITOR, _RECORDER, _IDENTIFIER)),
     Topic('steer_cmd', _MSGS + 'SteerCommand', 'stream',
           'virtual driver: every driver instant (20 Hz); CAN bridge: every wheel frame; '
           'driver_display (input desk|joystick): desk.rate_hz / joystick.rate_hz',
-          publishers=_SOURCES, subscribers=(_VEHICLE, _RECORDER), one_publisher=True),
+          publishers=_SOURCES, subscribers=(_VEHICLE, _RECORDER, _IDENTIFIER),
+          one_publisher=True),
     Topic('pedals', _MSGS + 'Pedals', 'stream',
           'virtual driver in free speed: every driver instant; CAN bridge: every pedal '
           'frame; driver_display (input desk|joystick): with steer_cmd',
@@ -180,6 +182,10 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic('frame_timing', _MSGS + 'FrameTiming', 'stream',
           'every presented frame (driver_display): state age, frame interval',
           publishers=(_DISPLAY,), subscribers=(_RECORDER,)),
+    Topic('driver_estimate', _MSGS + 'DriverEstimate', 'default',
+          'every update_period_s of trial time after the warm-up, and the final fit '
+          '(driver_identifier, sessions with online_identification)',
+          publishers=(_IDENTIFIER,), subscribers=(_RECORDER,)),
     Topic('vehicle_pose', 'geometry_msgs/msg/PoseStamped', 'default',
           'pose_rate_hz (visualisation)', publishers=(_VEHICLE,), subscribers=(_RECORDER,)),
     Topic('road_markers', 'visualization_msgs/msg/MarkerArray', 'latched',

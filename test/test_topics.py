@@ -53,8 +53,8 @@ def test_unknown_topics_and_qos_classes_are_errors_naming_them():
 def test_the_nodes_that_wait_for_matched_streams_are_the_tables():
     from driver_sim.topics import MATCHING_NODES
 
-    assert MATCHING_NODES == ('lateral_error_monitor', 'recorder', 'vehicle_dynamics',
-                              'virtual_driver')
+    assert MATCHING_NODES == ('driver_identifier', 'lateral_error_monitor', 'recorder',
+                              'vehicle_dynamics', 'virtual_driver')
 
 
 def test_the_qos_numbers_of_each_class_and_mode():

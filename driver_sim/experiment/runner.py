@@ -42,6 +42,7 @@ from driver_sim.experiment.domains import check_domain_id, claim_domain
 from driver_sim.experiment.processes import ProcessGroup, isolated_env, use_localhost_dds
 from driver_sim.experiment.session import Session, Trial, check_stall_timeout
 from driver_sim.io.bag_paths import is_partial
+from driver_sim.io.node_schema import RECORDER
 from driver_sim.io.param_schema import DRIVER
 from driver_sim.io.params_file import load_params, params_for
 from driver_sim.provenance import git_revision
@@ -159,15 +160,18 @@ class ExperimentRunner:
         mode = s.clock_mode
         human = s.steering == 'human'
         shown = display_node_parameters(s.display) if human else {}
+        online = s.online_identification
+        ident = ['driver_identifier'] if online is not None else []
         ready = ['lateral_error_monitor', 'recorder'] + (
-            ['virtual_driver'] if s.steering == 'virtual' else []) + list(shown)
+            ['virtual_driver'] if s.steering == 'virtual' else []) + list(shown) + ident
+        stepping = ','.join(['lateral_error_monitor', 'recorder', *ident]) if acc else ''
         nodes: dict[str, dict[str, Any]] = {
             'road_server': {'publish_on_start': False},
             'vehicle_dynamics': {
                 'rate_hz': float(s.rate_hz), 'clock_mode': mode,
                 'driver_period_s': self.period_s, 'steer_source': s.steering,
                 'auto_start': False, 'lockstep_ready_nodes': ','.join(ready),
-                'lockstep_step_nodes': 'lateral_error_monitor,recorder' if acc else '',
+                'lockstep_step_nodes': stepping,
                 'publish_torque': human and s.display.runs_can,
                 'await_pedals': bool(s.speed_choice) and acc,
                 'state_every_ticks': self.state_every_ticks(), 'pose_rate_hz': 10.0 if acc
@@ -175,8 +179,14 @@ class ExperimentRunner:
             'lateral_error_monitor': {'clock_mode': mode, 'ack_every_ticks': steps},
             'recorder': {'out_dir': str(self.out_dir), 'storage': self.storage,
                          'clock_mode': mode, 'rate_hz': float(s.rate_hz),
-                         'ack_every_ticks': steps, 'auto_trial': False},
+                         'ack_every_ticks': steps, 'auto_trial': False,
+                         'await_final_estimates': len(online.models) if online else 0},
         }
+        if online is not None:     # online identification: the spec's fields, as parameters
+            spec = online.to_dict()
+            nodes['driver_identifier'] = {
+                **{k: ','.join(v) if k == 'models' else v for k, v in spec.items()},
+                'clock_mode': mode, 'ack_every_ticks': steps}
         if s.steering == 'virtual':
             nodes['virtual_driver'] = {'clock_mode': mode}
         if human and s.display.runs_can:   # CAN hook: the wheel's nodes (can_session)
@@ -365,8 +375,13 @@ class ExperimentRunner:
         else:
             node.spin(0.5)   # let the last real-time messages arrive
         node.publish_trial('end', dataclasses.replace(info, outcome='completed'))
-        node.wait_for(lambda: node.closed, group, stall,
-                      'the recorder to close the bag (stall_timeout_s)')
+        online = self.session.online_identification is not None
+        what = 'the recorder to close the bag (stall_timeout_s' + (
+            ' + final_estimate_timeout_s: it waits for the final online estimates)'
+            if online else ')')
+        node.wait_for(lambda: node.closed, group,
+                      stall + (RECORDER['final_estimate_timeout_s'].default if online else 0.0),
+                      what)
         wall = time.monotonic() - wall0
         display = node.display_status()
         self._say(f'trial {trial.index} done in {wall:.1f} s wall'

@@ -19,6 +19,8 @@ A session file (``params/experiments/*.yaml``)::
     input: can                 # can | desk | joystick: who publishes the human's steer_cmd
     audio: on                  # on | none: speed tone and lane buzzer
     stall_timeout_s: 30.0      # fail the run if simulated time stops advancing this long
+    online_identification:     # identify the driver while each trial runs (driver_identifier)
+      {models: [G_I], delay_s: 0.2, noise_order: 2/2, update_period_s: 10.0, window_s: 0}
 
 ``speed_mps: 0`` is free speed choice (pedals); such a trial ends at the end of the road.
 Paths are relative to the session file's directory's parent's parent (the repository) when
@@ -39,6 +41,7 @@ from driver_sim.errors import ConfigError
 from driver_sim.experiment.can_session import CanSection, can_section
 from driver_sim.experiment.display_session import DISPLAY_KEYS, DisplaySection, display_section
 from driver_sim.io.road_spec import RoadSpec
+from driver_sim.online.identifier import OnlineSpec
 from driver_sim.trial_info import TRIAL_DEFAULTS
 
 __all__ = ['DEFAULT_STALL_TIMEOUT_S', 'STEERING_SOURCES', 'Session', 'Trial',
@@ -47,7 +50,8 @@ __all__ = ['DEFAULT_STALL_TIMEOUT_S', 'STEERING_SOURCES', 'Session', 'Trial',
 STEERING_SOURCES = ('human', 'virtual')
 _SESSION_KEYS = ('session', 'description', 'subject', 'steering', 'clock_mode', 'driver',
                  'vehicle', 'warmup_s', 'road', 'trials', 'initial_speed_mps', 'rate_hz',
-                 'state_rate_hz', 'can', 'speed_choice', 'stall_timeout_s', *DISPLAY_KEYS)
+                 'state_rate_hz', 'can', 'speed_choice', 'stall_timeout_s',
+                 'online_identification', *DISPLAY_KEYS)
 #: Wall time a trial's simulated time may stand still before the run fails [s].
 DEFAULT_STALL_TIMEOUT_S = 30.0
 _TRIAL_KEYS = ('track', 'speed_mps', 'width_m', 'road', 'warmup_s', 'initial_speed_mps',
@@ -146,6 +150,9 @@ class Session:
     stall_timeout_s : float
         The run fails when a trial's simulated time stops advancing (or its bag is not
         closed) for this long [s of wall time], naming the node(s) that did not answer.
+    online_identification : OnlineSpec or None
+        Run ``driver_identifier`` (``online_identification:``; ``{}`` for the defaults: G_I,
+        tau' = 0.2 s, [2/2], every 10 s): each bag then has the trial's ``driver_estimate`` s.
     """
 
     name: str
@@ -164,6 +171,7 @@ class Session:
     can: CanSection = field(default_factory=CanSection)
     display: DisplaySection = field(default_factory=DisplaySection)
     stall_timeout_s: float = DEFAULT_STALL_TIMEOUT_S
+    online_identification: OnlineSpec | None = None
 
     def __post_init__(self) -> None:
         check_stall_timeout(self.stall_timeout_s, f'{self.source}: stall_timeout_s')
@@ -372,7 +380,11 @@ def load_session(path: str | Path) -> Session:
                                                                           'virtual')),
                                 resolve=lambda path: _resolve(path, p.parent)),
         stall_timeout_s=check_stall_timeout(
-            doc.get('stall_timeout_s', DEFAULT_STALL_TIMEOUT_S), f'{p}: stall_timeout_s'))
+            doc.get('stall_timeout_s', DEFAULT_STALL_TIMEOUT_S), f'{p}: stall_timeout_s'),
+        online_identification=OnlineSpec.from_mapping(
+            doc['online_identification'], where=f'{p}: online_identification')
+        if 'online_identification' in doc and doc['online_identification'] is not False
+        else None)
 
 
 def _vehicle_width_m(vehicle_file: str) -> float:

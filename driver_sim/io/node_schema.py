@@ -29,6 +29,7 @@ from driver_sim.topics import RECORDED_TOPICS
 
 __all__ = [
     'CLOCK_MODE',
+    'DRIVER_IDENTIFIER',
     'LATERAL_ERROR',
     'LOCKSTEP_GRAPH',
     'NODE_SCHEMAS',
@@ -77,7 +78,12 @@ RECORDER = _table(
     _p('topics', ','.join(RECORDED_TOPICS), 'comma-separated topics to record'),
     _p('ack_every_ticks', 25, 'acknowledge every N ticks', unit='-', range=(1, 100000)),
     _p('rate_hz', 500.0, 'vehicle rate', unit='Hz', range=(1.0, 5000.0)),
-    _p('auto_trial', True, 'open a bag at start (standalone use)'))
+    _p('auto_trial', True, 'open a bag at start (standalone use)'),
+    _p('await_final_estimates', 0, "online identification: before closing a trial's bag, "
+       'wait for this many final driver_estimate messages (one per model; 0: do not wait)',
+       unit='-', range=(0, 100)),
+    _p('final_estimate_timeout_s', 120.0, 'the longest the close of a bag waits for its '
+       'final estimates (wall time)', unit='s', range=(0.0, 3600.0)))
 
 #: The lateral-error monitor's own parameters.
 LATERAL_ERROR = _table(
@@ -116,6 +122,22 @@ VEHICLE_DYNAMICS = _table(
     _p('fixed_speed_mps', 20.0, 'standalone speed; 0 = pedals', unit='m/s',
        range=(0.0, 100.0)),
     _p('publish_torque', True, 'publish torque_demand'))
+
+#: The online identifier's own parameters (issue 13); `online.identifier.OnlineSpec`, a
+#: session's ``online_identification:``, takes its defaults from here.
+DRIVER_IDENTIFIER = _table(
+    _p('models', 'G_I', 'models fitted at each update, comma-separated (G_I ... G_VIII)'),
+    _p('delay_s', 0.2, "the fits' fixed delay tau'", unit='s', range=(0.0, 2.0)),
+    _p('noise_order', '2/2', "noise model H' = C/A: nc/na (the thesis's [2/2]), aic, bic or "
+       'white, as driver-sim identify --noise-order'),
+    _p('max_iterations', 10, 'model/noise iterations per fit (chapter 5: 10)', unit='-',
+       range=(1, 100)),
+    _p('update_period_s', 10.0, 'trial time between updates', unit='s', range=(1.0, 3600.0)),
+    _p('window_s', 0.0, 'fit only the last window_s of the trial (0: all since the warm-up)',
+       unit='s', range=(0.0, 36000.0)),
+    _p('ack_every_ticks', 25, 'accelerated: acknowledge every N ticks received', unit='-',
+       range=(1, 100000)))
+
 
 @dataclass(frozen=True)
 class NodeSchema:
@@ -176,6 +198,7 @@ NODE_SCHEMAS: dict[str, NodeSchema] = {s.name: s for s in (
     NodeSchema('can_bridge', (), (RUN_ID,), ('PROTOCOL', 'BUS', 'BRIDGE'), hot_path=True),
     NodeSchema('wheel_emulator', (), (RUN_ID,), ('PROTOCOL', 'BUS', 'EMULATOR', 'DEVICE'),
                hot_path=True),
+    NodeSchema('driver_identifier', (), _graph(*DRIVER_IDENTIFIER.values())),
     NodeSchema('driver_display', (), (CLOCK_MODE, RUN_ID),
                ('driver_sim.nodes.display_params:DISPLAY_GROUPS',)),
 )}

@@ -10,7 +10,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Path
-from std_msgs.msg import ColorRGBA
+from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from driver_sim.core.driver_step import DriverSample
@@ -19,8 +19,10 @@ from driver_sim.core.road import Road
 from driver_sim.display.camera import ViewState
 from driver_sim.display.desk_input import InputSample
 from driver_sim.display.view import FrameRecord
+from driver_sim.online.identifier import Estimate
 from driver_sim.trial_info import TrialInfo
 from driver_sim_msgs.msg import (
+    DriverEstimate,
     DriverInternals,
     FrameTiming,
     LateralError,
@@ -36,6 +38,7 @@ from driver_sim_msgs.msg import Road as RoadMsg
 __all__ = [
     'FRAME_ID',
     'ack',
+    'driver_estimate',
     'driver_internals',
     'frame_timing',
     'human_input',
@@ -88,9 +91,8 @@ def road_msg(road: Road, *, trial_index: int, vehicle_width_m: float, t_s: float
 
 
 def road_from_msg(msg: RoadMsg) -> Road:
-    """The core Road of a Road message."""
-    return Road(np.asarray(msg.s_m), np.asarray(msg.heading_rad), np.asarray(msg.width_m),
-                msg.x0_m, msg.y0_m, msg.name, json.loads(msg.metadata_json or '{}'))
+    """The core Road of a Road message (`Road.from_message`)."""
+    return Road.from_message(msg)
 
 
 def _edge_points(road: Road, offset_m: np.ndarray, s: np.ndarray) -> list[Point]:
@@ -304,3 +306,20 @@ def frame_timing(record: FrameRecord) -> FrameTiming:
     msg.frame_interval_s = record.frame_interval_s
     msg.render_s = record.render_s
     return msg
+
+
+def driver_estimate(est: Estimate) -> DriverEstimate:
+    """DriverEstimate message of an online estimate (stamped with the end of its data)."""
+    return DriverEstimate(
+        header=Header(stamp=stamp(est.stamp_s), frame_id=FRAME_ID),
+        trial_index=int(est.trial_index), model=est.model, update=int(est.update),
+        final=bool(est.final), parameter_names=list(est.parameter_names),
+        values=[float(v) for v in est.values],
+        standard_errors=[float(v) for v in est.standard_errors], delay_s=float(est.delay_s),
+        noise_nc=int(est.noise_order[0]), noise_na=int(est.noise_order[1]),
+        xi_upsilon_deg=float(est.xi_upsilon_deg), xi_eps_deg=float(est.xi_eps_deg),
+        vaf_percent=float(est.vaf_percent), samples=int(est.samples),
+        iterations=int(est.iterations), flags=list(est.flags), message=est.message[:2000],
+        compute_s=float(est.compute_s), data_start_s=float(est.data_start_s),
+        merged_updates=int(est.merged_updates))
+

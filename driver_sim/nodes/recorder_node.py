@@ -20,7 +20,7 @@ import time
 
 from rclpy.clock import Clock as WallClock
 from rclpy.node import Node
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 from driver_sim.errors import ConfigError
 from driver_sim.io.bag import STORAGES, TOPIC_TYPES
@@ -38,7 +38,7 @@ from driver_sim.nodes.common import (
 from driver_sim.nodes.matching import StreamMatching
 from driver_sim.sim.trial_recorder import TrialRecorder
 from driver_sim.trial_info import TrialInfo
-from driver_sim_msgs.msg import TrialEvent
+from driver_sim_msgs.msg import DriverEstimate, TrialEvent
 
 
 class RecorderNode(Node):
@@ -56,6 +56,10 @@ class RecorderNode(Node):
         self._ack_every, self._step_s = p['ack_every_ticks'], 1.0 / p['rate_hz']
         auto = self._auto = p['auto_trial']
         self._failed = False      # a write failed: the open bag is left as .partial
+        self._await_finals = p['await_final_estimates']
+        self._final_wait_s = p['final_estimate_timeout_s']
+        self._finals: set[tuple[int, str]] = set()      # (trial, model) written
+        self._closing: tuple[TrialInfo, bytes, float] | None = None   # end event waiting
         names = [t.strip() for t in topics.split(',') if t.strip()]
         unknown = [t for t in names if t not in TOPIC_TYPES]
         if unknown:
@@ -102,11 +106,31 @@ class RecorderNode(Node):
             self._open(info)
             self._rec.write('trial', serialize_message(msg))
         elif info.event == 'end' and self._rec.bag is not None:
-            self._rec.write('trial', serialize_message(msg))
-            path = self._rec.close(info)
-            self.get_logger().info(f'closed {path}' + (f' (trial {info.outcome})'
-                                                        if info.outcome else ''))
-            self._send('closed', info.trial_index, 0)
+            self._closing = (info, serialize_message(msg), time.monotonic())
+            self._close_when_estimated()
+
+    def _close_when_estimated(self) -> None:
+        """Close the ended trial's bag once its final driver estimates are in it (online
+        identification: driver_identifier fits the whole trial when the vehicle's last
+        state or the end event arrives), or after ``final_estimate_timeout_s``."""
+        if self._closing is None:
+            return
+        info, raw, since = self._closing
+        have = sum(t == info.trial_index for t, _ in self._finals)
+        waited = time.monotonic() - since
+        if have < self._await_finals and info.outcome != 'aborted' \
+                and waited < self._final_wait_s:
+            return
+        if have < self._await_finals and info.outcome != 'aborted':
+            self.get_logger().warning(
+                f'closing trial {info.trial_index} with {have} of {self._await_finals} final '
+                f'driver estimates after {waited:.1f} s')
+        self._closing = None
+        self._rec.write('trial', raw)
+        path = self._rec.close(info)
+        self.get_logger().info(f'closed {path}' + (f' (trial {info.outcome})'
+                                                    if info.outcome else ''))
+        self._send('closed', info.trial_index, 0)
 
     def _writer(self, topic: str):  # noqa: ANN202
         def write(raw: bytes) -> None:
@@ -117,6 +141,11 @@ class RecorderNode(Node):
                 raise
             self._counts['messages'] += 1
             self._per_topic[topic] += 1
+            if topic == 'driver_estimate':
+                est = deserialize_message(raw, DriverEstimate)
+                if est.final:
+                    self._finals.add((int(est.trial_index), est.model))
+                    self._close_when_estimated()
             if self._mode == 'accelerated' and topic in ('vehicle_state', 'lateral_error'):
                 self._maybe_ack()
         return write
@@ -133,6 +162,7 @@ class RecorderNode(Node):
             self._send('step', self._rec.trial.trial_index, self._acked)
 
     def _flush(self) -> None:
+        self._close_when_estimated()      # the wait for final estimates times out here
         try:
             self._rec.flush()
         except OSError:     # a full disk: as a failed write

@@ -39,10 +39,11 @@ LAYERS: dict[str, frozenset[str]] = {
     'offline': frozenset({'analysis', 'core', 'identification', 'io', 'plotting',
                           'provenance'}),
     'display': frozenset({'core'}),
-    'nodes': frozenset({'can', 'core', 'display', 'io', 'sim'}),
-    'experiment': frozenset({'can', 'core', 'display', 'io', 'nodes', 'provenance'}),
+    'online': frozenset({'analysis', 'core', 'identification', 'io', 'offline'}),
+    'nodes': frozenset({'can', 'core', 'display', 'io', 'online', 'sim'}),
+    'experiment': frozenset({'can', 'core', 'display', 'io', 'nodes', 'online', 'provenance'}),
     'cli': frozenset({'analysis', 'can', 'core', 'display', 'experiment', 'identification',
-                      'io', 'offline', 'plotting', 'provenance', 'sim'}),
+                      'io', 'offline', 'online', 'plotting', 'provenance', 'sim'}),
     'plotting': frozenset({'core'}),
     'provenance': frozenset(),
     'trial_info': frozenset(),
@@ -65,6 +66,7 @@ FORBIDDEN: dict[str, tuple[str, ...]] = {
     'io': ROS + ('matplotlib', 'can', 'cantools', 'dask'),
     'analysis': ROS + ('matplotlib', 'can', 'cantools', 'dask'),
     'offline': ROS + ('can', 'cantools'),
+    'online': ROS + ('can', 'cantools'),
     'plotting': ROS + ('rosbags', 'mcap', 'yaml', 'can', 'cantools', 'dask'),
     'display': ROS + NUMERICS_ONLY,
     'provenance': ROS + NUMERICS_ONLY,
@@ -77,9 +79,10 @@ FORBIDDEN: dict[str, tuple[str, ...]] = {
 #: The only modules outside nodes/ that talk ROS: the experiment runner (rclpy, started
 #: lazily in `ExperimentRunner.run`) and its own node (rclpy and the messages).
 ROS_OUTSIDE_NODES = {'driver_sim.experiment.runner': {'rclpy'},
-                     'driver_sim.experiment.runner_node': set(ROS)}
+                     'driver_sim.experiment.runner_node': set(ROS),
+                     'driver_sim.experiment.watch_node': set(ROS)}
 #: ``driver-sim`` commands that start the ROS graph; every other command is offline.
-ROS_COMMANDS = {'driver_sim.cli.experiment', 'driver_sim.cli.demo'}
+ROS_COMMANDS = {'driver_sim.cli.experiment', 'driver_sim.cli.demo', 'driver_sim.cli.watch'}
 #: README: nodes/convert.py is the only module importing both the messages and core.
 #: These node files still do (they build their core objects from core directly); the list
 #: must shrink, never grow: the test fails if one listed here no longer does.
@@ -219,9 +222,10 @@ def _probe(modules: list[str], blocked: tuple[str, ...]) -> set[str]:
 
 
 def _modules_of(room: str) -> list[str]:
-    """Every module of a room; of experiment, all but the runner's own rclpy node."""
-    return sorted(m for m in IMPORTS
-                  if _room(m) == room and m != 'driver_sim.experiment.runner_node')
+    """Every module of a room; of experiment, all but its rclpy nodes (the runner's own
+    and the watcher's)."""
+    return sorted(m for m in IMPORTS if _room(m) == room and m not in (
+        'driver_sim.experiment.runner_node', 'driver_sim.experiment.watch_node'))
 
 
 def _core_modules() -> list[str]:

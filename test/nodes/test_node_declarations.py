@@ -27,6 +27,7 @@ _DECLARED = textwrap.dedent("""\
     from driver_sim.nodes.can_bridge_node import CanBridgeNode
     from driver_sim.nodes.common import declare_realtime, is_hot_path
     from driver_sim.nodes.driver_display_node import DriverDisplayNode
+    from driver_sim.nodes.driver_identifier_node import DriverIdentifierNode
     from driver_sim.nodes.lateral_error_node import LateralErrorNode
     from driver_sim.nodes.recorder_node import RecorderNode
     from driver_sim.nodes.road_server_node import RoadServerNode
@@ -40,7 +41,8 @@ _DECLARED = textwrap.dedent("""\
                      '-p', 'display:=none', '-p', 'audio:=none'])
     factories = [VirtualDriverNode, VehicleDynamicsNode, LateralErrorNode, RecorderNode,
                  RoadServerNode, lambda: CanBridgeNode(bus_defaults=VIRTUAL_BUS),
-                 lambda: WheelEmulatorNode(bus_defaults=VIRTUAL_BUS), DriverDisplayNode]
+                 lambda: WheelEmulatorNode(bus_defaults=VIRTUAL_BUS), DriverDisplayNode,
+                 DriverIdentifierNode]
     declared = {}
     for make in factories:
         node = make()
