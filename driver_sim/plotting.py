@@ -262,6 +262,38 @@ def plot_residual_psd(upsilon_rad: np.ndarray, sample_period_s: float, ar: Seque
     return _finish(ax, 'frequency (Hz)', 'PSD (dB, 1 = deg^2/Hz)')
 
 
+def plot_rerun_spectrum(freqs_hz: np.ndarray, recorded_psd: np.ndarray,
+                        band_low: np.ndarray, band_high: np.ndarray, *, label: str = '',
+                        ax: Any = None) -> Any:
+    """The recorded steer spectrum inside the re-drives' band (derived-model validation,
+    section 6.3.2; ``offline.rerun``).
+
+    Parameters
+    ----------
+    freqs_hz : (m,) ndarray
+        Welch frequencies [Hz].
+    recorded_psd, band_low, band_high : (m,) ndarray
+        The recording's PSD and the re-drives' min and max per bin [rad^2/Hz].
+    label : str, optional
+        Title (fit, verdict).
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    ax = _axes(ax)
+    k = slice(1, None)                       # no DC on a log axis
+    deg2 = np.rad2deg(1.0) ** 2
+    ax.fill_between(freqs_hz[k], 10 * np.log10(band_low[k] * deg2),
+                    10 * np.log10(band_high[k] * deg2), alpha=0.35, label='re-drives (min-max)')
+    ax.semilogx(freqs_hz[k], 10 * np.log10(recorded_psd[k] * deg2), 'k', lw=1.2,
+                label='recorded')
+    if label:
+        ax.set_title(label, fontsize=9)
+    return _finish(ax, 'frequency (Hz)', 'steer PSD (dB, 1 = deg^2/Hz)')
+
+
 def plot_gains(preview_times_s: np.ndarray, preview_gains: Sequence[np.ndarray],
                labels: Sequence[str], *, ax: Any = None) -> Any:
     """Preview gains of identified controllers vs preview time (Figs 5.16, 5.17, 5.19).

@@ -27,11 +27,15 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 #: Commands not run here, by a fragment of them -> why.
 _NOT_HERE = {
     'pilot_desk.yaml': 'drives a window with the mouse: needs a screen and a person',
+    'driver-sim watch': 'attaches to a running session until Ctrl-C (run beside one in '
+                        'test/nodes/test_online_identification.py)',
 }
 #: (pattern, replacement) making a command shorter, never different in kind.
 _SHORTER = [
     (r'^(\.venv/bin/driver-sim experiment run \S+)', r'\1 --trials 1'),
     (r'(driver-sim validate .*)--trials 50', r'\1--trials 2'),
+    (r'(experiment run params/experiments/chapter2_speed_choice_virtual\.yaml)',
+     r'\1 --max-duration-s 200'),      # 200 s of the 24 km course: its first curves
     (r'--duration-s 3000', '--duration-s 400'),
     (r'--start-s 20 --end-s 30', '--start-s 20 --end-s 20.5'),
     (r'(driver-sim replay \S+ --out drive\.mp4 --overlay)', r'\1 --start-s 20 --end-s 20.5'),
@@ -87,6 +91,6 @@ def test_every_readme_command_runs_as_written(tmp_path):
         ran.append(cmd.split()[1])
     print('\n'.join(f'{t:6.1f} s  {c}' for t, c in sorted(took, reverse=True)))
     assert {'experiment', 'identify', 'results', 'report', 'validate', 'replay', 'gains',
-            'simulate', 'road', 'speed-choice', 'compare'} <= set(ran)
+            'simulate', 'road', 'speed-choice', 'compare', 'rerun'} <= set(ran)
     assert (tmp_path / 'report' / 'index.html').is_file()
     assert (tmp_path / 'results.csv').read_text().count('\n') >= 3

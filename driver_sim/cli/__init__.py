@@ -34,6 +34,10 @@ COMMANDS = {
     'speed-choice': ('speed_choice', 'fit the chapter-2 speed-choice models to curve trials'),
     'demo': ('demo', 'the main job: run the demo session and summarise it'),
     'replay': ('replay', "render a recorded trial from the driver's eye to MP4 or PNGs"),
+    'rerun': ('rerun', 're-drive identified drivers over their recorded trials and compare '
+              '(derived-model validation)'),
+    'watch': ('watch', 'watch a running session: trial, speed, lateral error, online '
+              'estimates'),
 }
 
 

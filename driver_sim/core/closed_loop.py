@@ -102,7 +102,8 @@ def simulate_closed_loop(road: Road, params: VirtualDriverParams, *, speed_mps: 
                          duration_s: float, rng: np.random.Generator,
                          vehicle: VehicleParams = DEFAULT_VEHICLE,
                          nms_coupling: str = 'continuous', noise_scale: str = 'sample',
-                         substeps: int = 1, start_s_m: float = 0.0) -> SimulationResult:
+                         substeps: int = 1, start_s_m: float = 0.0,
+                         noise_rad: npt.ArrayLike | None = None) -> SimulationResult:
     """Drive `road` at `speed_mps` with a virtual driver.
 
     Parameters
@@ -128,6 +129,10 @@ def simulate_closed_loop(road: Road, params: VirtualDriverParams, *, speed_mps: 
         Vehicle integration steps per driver sample (25 mirrors the 500 Hz simulator).
     start_s_m : float, optional
         Where on the road the run starts, on the spine, aligned with it.
+    noise_rad : (n,) array_like, optional
+        The noise sequence eta itself, one value per driver sample (``round(duration_s /
+        T)``), instead of drawing it from ``params.noise`` (e.g. an identified H' driven
+        by white noise of the identified Xi(eps): ``offline.rerun``); `rng` is not used.
 
     Returns
     -------
@@ -158,7 +163,13 @@ def simulate_closed_loop(road: Road, params: VirtualDriverParams, *, speed_mps: 
                           f'run at {speed_mps} m/s with {dp.preview_time_s} s preview needs '
                           f'{need:.0f} m; use a longer road or a shorter duration_s')
     in_plant = dp.has_nms and nms_coupling == 'continuous'
-    noise = driver_noise(n, params.noise, T, rng, scale=noise_scale)
+    if noise_rad is None:
+        noise = driver_noise(n, params.noise, T, rng, scale=noise_scale)
+    else:
+        noise = np.asarray(noise_rad, dtype=float)
+        if noise.shape != (n,) or not np.all(np.isfinite(noise)):
+            raise ConfigError(f'noise_rad must hold {n} finite values (one per driver '
+                              f'sample of the {duration_s} s run), got shape {noise.shape}')
     it = iter(noise)
     driver = DriverStepper(params, road, vehicle=vehicle, speed_mps=speed_mps,
                            noise_source=lambda: next(it), nms_in_plant=in_plant,
