@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import signal
 import sys
 import time
 
@@ -33,7 +34,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Attach and show until Ctrl-C (or --duration-s)."""
+    """Attach and show until Ctrl-C, SIGTERM (or --duration-s)."""
+    def interrupt(_signum: int, _frame: object) -> None:
+        raise KeyboardInterrupt
+
+    # explicitly: a process started in the background inherits SIGINT ignored
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, interrupt)
     from driver_sim.experiment.domains import check_domain_id
     from driver_sim.experiment.processes import use_localhost_dds
 

@@ -90,9 +90,12 @@ def test_watch_shows_the_trial_and_the_estimates_live_and_the_run_does_not_need_
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                ROS_LOG_DIR=str(tmp_path / 'ros_log'))
     exe = str(Path(sys.prefix) / 'bin' / 'driver-sim')
+    # started as a shell starts a background job: SIGINT ignored (a fresh-clone run under
+    # nohup found watch deaf to Ctrl-C); it must still leave on SIGINT
     watch = subprocess.Popen([exe, 'watch', '--domain-id', str(domain), '--plain',
                               '--duration-s', '300'], env=env, stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True)
+                             stderr=subprocess.PIPE, text=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     try:
         run = subprocess.run([exe, 'experiment', 'run', str(session), '--out',
                               str(tmp_path / 'out'), '--domain-id', str(domain)], env=env,
@@ -101,7 +104,7 @@ def test_watch_shows_the_trial_and_the_estimates_live_and_the_run_does_not_need_
         time.sleep(1.0)          # the last estimate reaches the watcher (poll interval)
     finally:
         watch.send_signal(signal.SIGINT)
-        out, err = watch.communicate(timeout=30)
+        out, err = watch.communicate(timeout=30)     # leaves at once (--duration-s is 300)
     assert watch.returncode == 0, err[-2000:]
     lines = out.splitlines()
     assert any(line.startswith('table5_1_session_02 trial 1/1 (track 1, 20 m/s, 2.5 m)')
