@@ -1,12 +1,16 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The main job: drive the demo session through the ROS 2 graph, then identify the driver."""
+"""The main job: drive the demo session through the ROS 2 graph (identifying the driver
+online as it drives), identify it offline, and re-drive each identified driver over its
+recording (derived-model validation, section 6.3.2)."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from driver_sim.cli.common import emit
 from driver_sim.errors import ConfigError
@@ -30,6 +34,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help='session file (default params/experiments/demo.yaml)')
     p.add_argument('--out', default='demo_out', help='output directory (default %(default)s)')
     p.add_argument('--model', default='G_I', help='model to identify (default %(default)s)')
+    p.add_argument('--seeds', type=int, default=10,
+                   help='re-drives per identified driver (default %(default)s)')
     p.add_argument('--json', action='store_true', help='one JSON line')
 
 
@@ -72,7 +78,58 @@ def run(args: argparse.Namespace) -> int:
             f"{r['se_q_y']:.3f} (true {truth.get('q_y')}), q_theta = {r['q_theta']:.1f} +- "
             f"{r['se_q_theta']:.1f} (true {truth.get('q_theta')}), Xi(upsilon) = "
             f"{r['xi_upsilon_deg']:.2f} deg{flags}")
+    online = _online_vs_offline(fits, args.model, say)
+    reruns = _rerun(fits, args.seeds, say)
     say(f'results store: {store_path}')
     if args.json:
-        emit({'session': session.name, 'trials': trials, 'fits': fits}, as_json=True, text='')
+        emit({'session': session.name, 'trials': trials, 'fits': fits, 'online': online,
+              'reruns': reruns}, as_json=True, text='')
     return 0
+
+
+def _online_vs_offline(fits: list[dict[str, Any]], model: str,
+                       say: Callable[[str], None]) -> list[dict[str, Any]]:
+    """Each bag's online estimates of `model` (if the session identified it online): how
+    they converged, and whether the final one is the offline fit."""
+    from driver_sim.online.identifier import load_estimates
+
+    out = []
+    for r in fits:
+        if r['status'] == 'error':
+            continue
+        est = [e for e in load_estimates(r['bag_path']) if e.model == model and e.ok]
+        if not est:
+            continue
+        final = est[-1]
+        same = final.final and all(final.parameters[k] == r[k] for k in final.parameters)
+        path = ', '.join(f"{e.stamp_s - e.data_start_s:.0f} s: {e.parameters['q_y']:.3f}"
+                         for e in est[:-1])
+        if not out:
+            say(f'\nonline estimates of {model} while each trial ran (q_y after N s of data '
+                'past the warm-up):')
+        say(f"  track {r['track']}: {path}; final q_y = {final.parameters['q_y']:.3f}, "
+            f"q_theta = {final.parameters['q_theta']:.1f} "
+            f"({'the offline fit exactly' if same else 'DIFFERS from the offline fit'})")
+        out.append({'track': r['track'], 'updates': len(est), 'final_equals_offline': same})
+    return out
+
+
+def _rerun(fits: list[dict[str, Any]], seeds: int,
+           say: Callable[[str], None]) -> list[dict[str, Any]]:
+    """Derived-model validation of each fit (``offline.rerun``)."""
+    from driver_sim.io.trial_data import load_trial
+    from driver_sim.offline.rerun import CRITERION, rerun_fit
+
+    rows = []
+    say(f'\nre-driven in closed loop over {seeds} seeds (section 6.3.2; {CRITERION}):')
+    for r in fits:
+        if r['status'] == 'error':
+            continue
+        rr = rerun_fit(r, load_trial(r['bag_path']), seeds=seeds)
+        lo, sd = rr.spread('p95_lateral_error_m')
+        say(f"  track {r['track']}: {rr.verdict}: p95 |e| recorded "
+            f"{rr.recorded['p95_lateral_error_m']:.3f} m vs {lo:.3f} +- {sd:.3f} m, RMS steer "
+            f"{rr.recorded['rms_steer_deg']:.2f} vs {rr.spread('rms_steer_deg')[0]:.2f} deg"
+            + (f" ({'; '.join(rr.outside)})" if rr.outside else ''))
+        rows.append({'track': r['track'], **rr.row()})
+    return rows

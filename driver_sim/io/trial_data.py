@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import collections
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,7 +16,7 @@ from driver_sim.errors import BagFormatError
 from driver_sim.io.bag import iter_raw, read_bag_metadata, typestore
 from driver_sim.trial_info import TrialInfo
 
-__all__ = ['TrialData', 'load_trial', 'streams_from_rows']
+__all__ = ['TrialData', 'compact_row', 'load_trial', 'streams_from_rows']
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -116,6 +117,19 @@ def load_trial(path: str | Path, *, topics: tuple[str, ...] | None = None) -> Tr
                              f'recorder was killed, run `driver-sim bag salvage {p}`') from err
     road = Road.from_message(road_msg) if road_msg is not None else None
     return TrialData(p, meta.trial or TrialInfo(), road, streams_from_rows(rows), counts)
+
+
+_ROW_TYPES: dict[str, Any] = {}
+
+
+def compact_row(topic: str, msg: Any) -> Any:
+    """The fields of `msg` that `streams_from_rows` reads, as a small named tuple (a buffer
+    of many messages keeps these, not the messages: a real-time trial has 500 states/s)."""
+    cls = _ROW_TYPES.get(topic)
+    if cls is None:
+        names = _FIELDS[topic] + (('preview_offsets_m',) if topic == 'driver_internals' else ())
+        cls = _ROW_TYPES[topic] = collections.namedtuple(f'{topic}_row', names)
+    return cls(*(getattr(msg, f) for f in cls._fields))
 
 
 def streams_from_rows(rows: dict[str, list[tuple[float, Any]]]) -> dict[str, dict[str, Any]]:

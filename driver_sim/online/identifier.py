@@ -49,7 +49,7 @@ from driver_sim.errors import ConfigError, DriverSimError
 from driver_sim.io.node_schema import DRIVER_IDENTIFIER as _DEFAULTS
 
 __all__ = ['ONLINE_FLAGS', 'Estimate', 'OnlineIdentifier', 'OnlineSpec', 'UpdateRequest',
-           'load_estimates', 'run_update', 'worker_init']
+           'load_estimates', 'replay_bag', 'run_update', 'worker_init']
 
 #: Flags an online estimate may carry besides `identification.FIT_FLAGS`.
 ONLINE_FLAGS = {
@@ -303,7 +303,10 @@ class OnlineIdentifier:
 
     def __init__(self, spec: OnlineSpec, submit: Callable[[UpdateRequest], Any], *,
                  realtime: bool, clock: Callable[[], float] = time.monotonic) -> None:
+        from driver_sim.io.trial_data import compact_row
+
         self.spec, self._submit, self.realtime, self._clock = spec, submit, realtime, clock
+        self._compact = compact_row     # a buffer keeps the fields, not the messages
         self._trial: _Trial | None = None
         self._road: tuple[int, Any] | None = None       # the newest road, by trial index
         self._queue: deque[UpdateRequest] = deque()
@@ -332,7 +335,7 @@ class OnlineIdentifier:
         if tr is None or tr.final_queued or (trial_index is not None
                                              and trial_index != tr.info.trial_index):
             return
-        tr.rows[topic].append((stamp_s, msg))
+        tr.rows[topic].append((stamp_s, self._compact(topic, msg)))
         if topic == 'vehicle_state' and tr.t0_s is None:
             tr.t0_s = stamp_s
         if topic == 'vehicle_state' and getattr(msg, 'trial_done', False):
@@ -500,4 +503,50 @@ def load_estimates(path: str | Path) -> list[Estimate]:
         raise BagFormatError(f'{path} cannot be read ({type(err).__name__}: {err}); if the '
                              f'recorder was killed, run `driver-sim bag salvage {path}`') from err
     return sorted(out, key=lambda e: (e.stamp_s, e.final, e.model))
+
+
+def replay_bag(path: str | Path, spec: OnlineSpec | None = None) -> list[Estimate]:
+    """The estimates the online identifier would have published for a recorded trial: the
+    bag's vehicle states and steer fed in stamp order, each fit run at once in this process
+    (the node runs the same `OnlineIdentifier` with a worker process). No ROS.
+
+    Raises
+    ------
+    BagFormatError
+        If the bag cannot be read.
+    """
+    import concurrent.futures as cf
+
+    from driver_sim.io.bag import iter_raw, typestore
+    from driver_sim.io.trial_data import load_trial
+
+    def submit(request: UpdateRequest) -> cf.Future[Estimate]:
+        fut: cf.Future[Estimate] = cf.Future()
+        fut.set_result(run_update(request))
+        return fut
+
+    trial = load_trial(path)
+    store = typestore()
+    msgs = []
+    for topic, msgtype, _t, raw in iter_raw(path):
+        if topic.lstrip('/') in _TOPICS:
+            msg = store.deserialize_cdr(raw, msgtype)
+            msgs.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
+                         topic.lstrip('/'), msg))
+    msgs.sort(key=lambda m: m[0])
+    ident = OnlineIdentifier(spec or OnlineSpec(), submit, realtime=False)
+    ident.start_trial(trial.metadata)
+    ident.on_road(trial.metadata.trial_index, trial.road)
+    out: list[Estimate] = []
+    for stamp, topic, msg in msgs:
+        ident.add(topic, stamp, msg, trial_index=trial.metadata.trial_index
+                  if topic == 'vehicle_state' else None)
+        out += ident.poll()
+    states = [m[0] for m in msgs if m[1] == 'vehicle_state']
+    if not states or trial.road is None:
+        return out                  # nothing to fit (load_trial/identify say why)
+    ident.end_trial(max(states))
+    while ident.busy or not any(e.final for e in out):   # the final waits <= 2 s for steer
+        out += ident.poll()
+    return out
 
