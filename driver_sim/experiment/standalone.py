@@ -7,6 +7,7 @@ session, changed only where no runner drives the trial: the road server publishe
 trial's road at start, the vehicle starts on it at the trial's speed and drives until it is
 stopped, the recorder opens its bag at start, and no node waits for trial events (no run id,
 no ready handshake; accelerated runs still go in lock-step with the monitor and recorder).
+A session's online identification is left out: it fits per trial, on the runner's trial events.
 """
 
 from __future__ import annotations
@@ -108,7 +109,8 @@ def standalone_graph(*, session: str = '', trial: str | int = 0, steering: str =
         chosen = dataclasses.replace(chosen, road=dataclasses.replace(chosen.road, kind=road))
     changes = {k: v for k, v in (('steering', steering), ('clock_mode', clock),
                                  ('driver', driver)) if v}
-    s = s.replace(trials=(chosen,), **changes)
+    # no runner, no trial events: the online identifier (which fits per trial) stays out
+    s = s.replace(trials=(chosen,), online_identification=None, **changes)
     runner = ExperimentRunner(s, out_dir)
     params = runner.node_parameters()
     recording = _flag(str(record), 'record') if not isinstance(record, bool) else record
