@@ -11,7 +11,10 @@ much; SIGINT/SIGTERM close it cleanly. A bag is written as ``<name>.partial/<nam
 takes its name when its trial ends (standalone: when SIGINT/SIGTERM end the recording); a
 trial that does not end (a crash, a write error, an interrupted run) leaves it there for
 ``driver-sim bag salvage``, so the same run again finds the name free. Trial events of
-another run (``run_id``) are ignored and counted (``foreign_trial_events``).
+another run (``run_id``) are ignored and counted (``foreign_trial_events``). With online
+identification (``await_final_estimates`` > 0) a trial's end closes its bag only once that
+many final ``driver_estimate`` s of the trial are written, or ``final_estimate_timeout_s``
+later (they come on another topic than the end event: DDS does not order the two).
 """
 
 from __future__ import annotations
