@@ -33,7 +33,7 @@ from driver_sim.sim.lockstep import LockStepGate
 from driver_sim.sim.vehicle_loop import Tick, TrialSetup, VehicleLoop
 from driver_sim.topics import HUMAN_SOURCES, TOPICS, topic
 
-__all__ = ['STEER_SOURCES', 'Output', 'SchedulerParams', 'VehicleScheduler']
+__all__ = ['FRAME_LEAD', 'STEER_SOURCES', 'Output', 'SchedulerParams', 'VehicleScheduler']
 
 #: Steering sources, as the SteerCommand message names them.
 STEER_SOURCES = ('human', 'virtual')
@@ -44,7 +44,7 @@ _MAX_CATCH_UP = 50
 #: past the wall clock (the step it falls in and the next), so a frame that shares a step
 #: with the previous one (the wheel's and the vehicle's 500 Hz drift in phase; jitter)
 #: still gets a step of its own, and a burst of queued frames cannot run ahead.
-_FRAME_LEAD = 2
+FRAME_LEAD = 2
 #: A standalone lock-step trial (``auto_start``, no runner) starts at this simulated time
 #: [s] (not 0: a zero header stamp means "unstamped" to the recorder).
 _AUTO_START_SIM_S = 1.0
@@ -372,7 +372,7 @@ class VehicleScheduler:
         one step at once (and the steps the wall clock says are due before it), so its
         angle reaches the published state without waiting up to one step for the timer; a
         frame that falls in a step an earlier frame already took runs the next one, up to
-        `_FRAME_LEAD` boundaries past the wall clock (the states are stamped on the step
+        `FRAME_LEAD` boundaries past the wall clock (the states are stamped on the step
         grid, at most 2 steps ahead). While frames flow the timer keeps one step behind
         them, so it never takes their steps; when they stop (none for 2 steps) it is the
         fallback and keeps real time.
@@ -386,7 +386,7 @@ class VehicleScheduler:
                    and now_s - self._last_input_s < 2.0 * self.loop.step_s)
         if early:       # one step per fresh frame, at least to the step it falls in
             target = min(max(self.loop.tick_index + 1, math.floor(n) + 1),
-                         math.floor(n) + _FRAME_LEAD)
+                         math.floor(n) + FRAME_LEAD)
         else:
             target = math.floor(n) - 1 if flowing else int(n + 0.5)
         due = target - self.loop.tick_index

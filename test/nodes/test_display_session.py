@@ -24,6 +24,7 @@ from driver_sim.experiment.session import load_session
 from driver_sim.io.bag import read_bag_metadata
 from driver_sim.io.results_store import ResultsStore
 from driver_sim.io.trial_data import load_trial
+from driver_sim.sim.vehicle_scheduler import FRAME_LEAD
 
 pytestmark = pytest.mark.ros
 
@@ -80,7 +81,12 @@ def test_a_desk_session_offscreen_completes_records_frame_timing_and_identifies(
         shown = np.isfinite(frames['state_age_s'])
         duration = o.trial.duration_s
         assert frames['time_s'].size > 5.0 * duration    # 50 Hz aimed at; 16 Hz at a load of 13
-        assert np.all(frames['state_age_s'][shown] > 0.0)
+        # a frame shows a state no later than its presentation, but a desk frame steps the
+        # vehicle at once, up to FRAME_LEAD steps ahead of the wall clock (README, real
+        # time): a fresh-clone run saw ages just below 0
+        lead_s = FRAME_LEAD / session.rate_hz
+        assert np.all(frames['state_age_s'][shown] > -lead_s - 1e-4), \
+            np.min(frames['state_age_s'][shown])
         vs, steer = data.stream('vehicle_state'), data.stream('steer_cmd')
         assert not vs['steer_input_stale'][0]          # started on a live desk input
         # the recorder matched the display's steer_cmd before the trial began (the topic
