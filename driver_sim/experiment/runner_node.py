@@ -21,7 +21,17 @@ from driver_sim.topics import RUNNER_NODE
 from driver_sim.trial_info import TrialInfo
 from driver_sim_msgs.msg import StepAck, VehicleState
 
-__all__ = ['RunnerNode']
+__all__ = ['RunnerNode', 'spin_for']
+
+
+def spin_for(executor: Any, duration_s: float, poll: Callable[[], None] = lambda: None,
+             ) -> None:
+    """Spin `executor` for `duration_s` of wall time, calling `poll` after each callback
+    wait (at most 50 ms apart)."""
+    end = time.monotonic() + duration_s
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=min(0.05, max(end - time.monotonic(), 0.0)))
+        poll()
 
 
 class RunnerNode(Node):
@@ -136,10 +146,7 @@ class RunnerNode(Node):
 
     def spin(self, duration_s: float) -> None:
         """Process callbacks for `duration_s`."""
-        end = time.monotonic() + duration_s
-        while time.monotonic() < end:
-            self._executor.spin_once(timeout_sec=min(0.05, max(end - time.monotonic(), 0.0)))
-            self._poll()
+        spin_for(self._executor, duration_s, self._poll)
 
     def wait_for(self, condition: Callable[[], bool], group: ProcessGroup, timeout_s: float,
                  what: str) -> None:

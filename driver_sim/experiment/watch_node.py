@@ -8,7 +8,6 @@ the view wants the newest value, and a slow terminal must never hold up a publis
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
 import rclpy
@@ -16,6 +15,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from driver_sim.experiment.runner_node import spin_for
 from driver_sim.nodes import convert
 from driver_sim.nodes.common import LATCHED_QOS, message_class
 from driver_sim.online.identifier import Estimate
@@ -63,9 +63,7 @@ class WatchNode(Node):
 
     def spin(self, duration_s: float) -> None:
         """Process callbacks for `duration_s` of wall time."""
-        end = time.monotonic() + duration_s
-        while time.monotonic() < end:
-            self._executor.spin_once(timeout_sec=min(0.05, max(end - time.monotonic(), 0.0)))
+        spin_for(self._executor, duration_s)
 
 
 def attach(domain_id: int, state: WatchState, show: Any, end: float) -> None:

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import collections
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,7 +17,7 @@ from driver_sim.errors import BagFormatError
 from driver_sim.io.bag import iter_raw, read_bag_metadata, typestore
 from driver_sim.trial_info import TrialInfo
 
-__all__ = ['TrialData', 'compact_row', 'load_trial', 'streams_from_rows']
+__all__ = ['TrialData', 'compact_row', 'iter_messages', 'load_trial', 'streams_from_rows']
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -93,30 +94,47 @@ def load_trial(path: str | Path, *, topics: tuple[str, ...] | None = None) -> Tr
     """
     p = Path(path)
     meta = read_bag_metadata(p)
-    store = typestore()
     wanted = set(topics or _FIELDS) | {'road', 'trial'}
     rows: dict[str, list[tuple[float, Any]]] = {t: [] for t in wanted}
     counts: dict[str, int] = {}
     road_msg = None
+    for topic, stamp, msg in iter_messages(p, wanted, counts=counts):
+        if topic == 'road':
+            road_msg = msg
+        else:
+            rows[topic].append((stamp, msg))
+    road = Road.from_message(road_msg) if road_msg is not None else None
+    return TrialData(p, meta.trial or TrialInfo(), road, streams_from_rows(rows), counts)
+
+
+def iter_messages(path: str | Path, topics: set[str] | None = None, *,
+                  counts: dict[str, int] | None = None) -> Iterator[tuple[str, float, Any]]:
+    """(topic, stamp [s], message) of a bag's `topics` (default all), decoded by rosbags,
+    in storage order; the stamp is the header's (the log time if there is no header).
+
+    `counts`, if given, is filled with the number of messages of every topic, read or not.
+
+    Raises
+    ------
+    BagFormatError
+        If the bag cannot be read (the message says to salvage it).
+    """
+    store = typestore()
     try:
-        for topic, msgtype, t_ns, raw in iter_raw(p):
-            counts[topic] = counts.get(topic, 0) + 1
-            if topic not in wanted:
+        for topic, msgtype, t_ns, raw in iter_raw(path):
+            if counts is not None:
+                counts[topic] = counts.get(topic, 0) + 1
+            if topics is not None and topic not in topics:
                 continue
             msg = store.deserialize_cdr(raw, msgtype)
             stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 \
                 if hasattr(msg, 'header') else t_ns * 1e-9
-            if topic == 'road':
-                road_msg = msg
-            else:
-                rows[topic].append((stamp, msg))
+            yield topic, stamp, msg
     except BagFormatError:
         raise
     except Exception as err:   # rosbags raises many types on damaged files
-        raise BagFormatError(f'{p} cannot be read ({type(err).__name__}: {err}); if the '
-                             f'recorder was killed, run `driver-sim bag salvage {p}`') from err
-    road = Road.from_message(road_msg) if road_msg is not None else None
-    return TrialData(p, meta.trial or TrialInfo(), road, streams_from_rows(rows), counts)
+        raise BagFormatError(f'{path} cannot be read ({type(err).__name__}: {err}); if the '
+                             f'recorder was killed, run `driver-sim bag salvage {path}`') from err
 
 
 _ROW_TYPES: dict[str, Any] = {}

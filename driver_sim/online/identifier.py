@@ -136,10 +136,8 @@ class OnlineSpec:
             raise ConfigError(f'{where}: unknown key(s) {", ".join(map(str, unknown))}; valid '
                               f'keys: {", ".join(names)}')
         values = dict(doc)
-        if isinstance(values.get('models'), str):
+        if isinstance(values.get('models'), str):      # 'G_I, G_IV' (a node parameter)
             values['models'] = tuple(m.strip() for m in values['models'].split(',') if m.strip())
-        elif 'models' in values and isinstance(values['models'], list):
-            values['models'] = tuple(values['models'])
         try:
             return cls(**values)
         except ConfigError as err:
@@ -488,20 +486,10 @@ def load_estimates(path: str | Path) -> list[Estimate]:
     BagFormatError
         If the bag cannot be read (as ``io.trial_data.load_trial``).
     """
-    from driver_sim.errors import BagFormatError
-    from driver_sim.io.bag import iter_raw, typestore
+    from driver_sim.io.trial_data import iter_messages
 
-    store = typestore()
-    out = []
-    try:
-        for topic, msgtype, _t, raw in iter_raw(path):
-            if topic.lstrip('/') == 'driver_estimate':
-                out.append(Estimate.from_message(store.deserialize_cdr(raw, msgtype)))
-    except BagFormatError:
-        raise
-    except Exception as err:   # rosbags raises many types on damaged files
-        raise BagFormatError(f'{path} cannot be read ({type(err).__name__}: {err}); if the '
-                             f'recorder was killed, run `driver-sim bag salvage {path}`') from err
+    out = [Estimate.from_message(msg)
+           for _, _, msg in iter_messages(path, {'driver_estimate'})]
     return sorted(out, key=lambda e: (e.stamp_s, e.final, e.model))
 
 
@@ -517,8 +505,7 @@ def replay_bag(path: str | Path, spec: OnlineSpec | None = None) -> list[Estimat
     """
     import concurrent.futures as cf
 
-    from driver_sim.io.bag import iter_raw, typestore
-    from driver_sim.io.trial_data import load_trial
+    from driver_sim.io.trial_data import iter_messages, load_trial
 
     def submit(request: UpdateRequest) -> cf.Future[Estimate]:
         fut: cf.Future[Estimate] = cf.Future()
@@ -526,14 +513,8 @@ def replay_bag(path: str | Path, spec: OnlineSpec | None = None) -> list[Estimat
         return fut
 
     trial = load_trial(path)
-    store = typestore()
-    msgs = []
-    for topic, msgtype, _t, raw in iter_raw(path):
-        if topic.lstrip('/') in _TOPICS:
-            msg = store.deserialize_cdr(raw, msgtype)
-            msgs.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
-                         topic.lstrip('/'), msg))
-    msgs.sort(key=lambda m: m[0])
+    msgs = sorted(((stamp, topic, msg) for topic, stamp, msg in
+                   iter_messages(path, set(_TOPICS))), key=lambda m: m[0])
     ident = OnlineIdentifier(spec or OnlineSpec(), submit, realtime=False)
     ident.start_trial(trial.metadata)
     ident.on_road(trial.metadata.trial_index, trial.road)
