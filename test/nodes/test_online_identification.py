@@ -6,6 +6,7 @@ last of which is `driver-sim identify`'s fit of that bag."""
 from __future__ import annotations
 
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -83,6 +84,23 @@ def test_a_table_5_1_trial_identified_online_ends_with_the_offline_fit(tmp_path)
         assert all(e.delay_s == 0.2 for e in mine[1:])
 
 
+def _lines_until(proc: subprocess.Popen, text: str, *, deadline_s: float) -> list[str]:
+    """`proc`'s stdout lines up to the first containing `text` (or the deadline)."""
+    lines: list[str] = []
+    end = time.monotonic() + deadline_s
+    while time.monotonic() < end:
+        ready, _, _ = select.select([proc.stdout], [], [], max(end - time.monotonic(), 0.0))
+        if not ready:
+            break
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line.rstrip('\n'))
+        if text in line:
+            break
+    return lines
+
+
 def test_watch_shows_the_trial_and_the_estimates_live_and_the_run_does_not_need_it(tmp_path):
     """`driver-sim watch --plain` beside a running session (both real processes)."""
     session = _table_5_1_session(tmp_path, '{models: [G_I], update_period_s: 10.0}')
@@ -101,12 +119,13 @@ def test_watch_shows_the_trial_and_the_estimates_live_and_the_run_does_not_need_
                               str(tmp_path / 'out'), '--domain-id', str(domain)], env=env,
                              capture_output=True, text=True, timeout=300)
         assert run.returncode == 0, run.stderr[-2000:]
-        time.sleep(1.0)          # the last estimate reaches the watcher (poll interval)
+        seen = _lines_until(watch, 'G_I final', deadline_s=60.0)   # its line, then leave
     finally:
         watch.send_signal(signal.SIGINT)
         out, err = watch.communicate(timeout=30)     # leaves at once (--duration-s is 300)
     assert watch.returncode == 0, err[-2000:]
-    lines = out.splitlines()
+    lines = seen + out.splitlines()
+    out = '\n'.join(lines)
     assert any(line.startswith('table5_1_session_02 trial 1/1 (track 1, 20 m/s, 2.5 m)')
                and 'p95 |e|' in line and 'out of lane' in line for line in lines), out
     assert any('G_I update 0' in line and 'too_little_data' in line for line in lines), out
