@@ -18,6 +18,7 @@ __all__ = [
     'NoiseGenerator',
     'NoiseParams',
     'driver_noise',
+    'filter_h2_norm',
     'noise_filter',
     'noise_filter_m_continuous',
 ]
@@ -115,8 +116,9 @@ def noise_filter(params: NoiseParams, sample_period_s: float,
     return np.asarray(b, dtype=float), np.asarray(a, dtype=float)
 
 
-def _unit_gain_rms(b: FloatArray, a: FloatArray) -> float:
-    """RMS of the filter output for unit-variance white input (its H2 norm)."""
+def filter_h2_norm(b: FloatArray, a: FloatArray) -> float:
+    """RMS of the filter ``b / a`` output for unit-variance white input (its H2 norm);
+    the white sequence is scaled by ``Xi(eta) / filter_h2_norm`` for an expected RMS."""
     impulse = np.zeros(20000)
     impulse[0] = 1.0
     h = _signal().lfilter(b, a, impulse)
@@ -158,7 +160,7 @@ def driver_noise(n_samples: int, params: NoiseParams, sample_period_s: float,
     if scale == 'sample':
         rms = float(np.sqrt(np.mean(eta * eta)))
         return np.asarray(eta * (params.rms_rad / rms))
-    return np.asarray(eta * (params.rms_rad / _unit_gain_rms(b, a)))
+    return np.asarray(eta * (params.rms_rad / filter_h2_norm(b, a)))
 
 
 class NoiseGenerator:
@@ -178,7 +180,7 @@ class NoiseGenerator:
                  rng: np.random.Generator) -> None:
         self._b, self._a = noise_filter(params, sample_period_s)
         self._gain = (0.0 if params.rms_rad == 0.0
-                      else params.rms_rad / _unit_gain_rms(self._b, self._a))
+                      else params.rms_rad / filter_h2_norm(self._b, self._a))
         self._rng = rng
         self._zi = np.zeros(max(len(self._a), len(self._b)) - 1)
         self._lfilter = _signal().lfilter
