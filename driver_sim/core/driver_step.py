@@ -27,6 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from driver_sim.core.lqr_driver import LqrPreviewDriver, VirtualDriverParams
+from driver_sim.core.path_error_speed import PathErrorExperience
 from driver_sim.core.preview import next_search_hint_m, preview_offsets
 from driver_sim.core.road import Road
 from driver_sim.core.speed_control import FreeSpeedDriver, SpeedChoiceParams
@@ -149,6 +150,8 @@ class DriverStepper:
         Leave the NMS to the plant (eq. 3.37); `step` then needs its `nms_state`.
     s_hint_m : float, optional
         Where to look for S_p0 at the first instant [m]; None searches the whole road.
+    experience : PathErrorExperience, optional
+        A path-error speed choice's experience from earlier drives (learnt in place).
 
     Raises
     ------
@@ -162,7 +165,8 @@ class DriverStepper:
                  speed_choice: SpeedChoiceParams | None = None,
                  rng: np.random.Generator | None = None,
                  noise_source: Callable[[], float] | None = None, nms_in_plant: bool = False,
-                 s_hint_m: float | None = None) -> None:
+                 s_hint_m: float | None = None,
+                 experience: PathErrorExperience | None = None) -> None:
         if (speed_mps is None) == (speed_choice is None):
             raise ConfigError('DriverStepper needs exactly one of speed_mps (a fixed-speed '
                               f'drive) and speed_choice (a free-speed drive), got speed_mps='
@@ -175,7 +179,7 @@ class DriverStepper:
         self.driver: LqrPreviewDriver | FreeSpeedDriver
         if speed_choice is not None:
             self.driver = FreeSpeedDriver(params, speed_choice, road, vehicle, rng=rng,
-                                          noise_source=noise_source)
+                                          noise_source=noise_source, experience=experience)
             self._fixed_speed = 0.0
         else:
             assert speed_mps is not None
@@ -239,6 +243,7 @@ class DriverStepper:
                              sample_period_s=T, preview_points=self._n_p,
                              s_hint_m=self._s_hint)
         if isinstance(drv, FreeSpeedDriver):
+            drv.observe(pv.s_p0_m, float(pv.offsets_m[0]), u)   # path-error speed choice
             step = drv.steer(float(x[3]), float(x[4]), pv.offsets_m)
             pedals: tuple[float, float] | None = drv.pedals(u, pv.s_p0_m)
             target: float | None = drv.profile.target_at(pv.s_p0_m)

@@ -12,7 +12,7 @@ the road (as the graph's free-speed trials do) or after `max_duration_s`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -20,6 +20,7 @@ import numpy.typing as npt
 from driver_sim.core.driver_step import DriverStepper
 from driver_sim.core.lateral_error import exact_trajectory_errors
 from driver_sim.core.lqr_driver import VirtualDriverParams
+from driver_sim.core.path_error_speed import PathErrorExperience
 from driver_sim.core.road import Road
 from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.vehicle_dynamics import VehicleIntegrator, initial_state
@@ -88,6 +89,9 @@ class FreeSpeedResult:
         Exact perpendicular foot, e_y, heading error and W.
     sample_period_s : float
         T.
+    chosen_curve_speeds_mps : (c,) ndarray
+        Path-error speed choice: the speed chosen on approach to each curve (its
+        constant-radius sections, in road order); empty for the regression model.
     """
 
     time_s: FloatArray
@@ -114,13 +118,15 @@ class FreeSpeedResult:
     heading_error_rad: FloatArray
     lane_width_m: FloatArray
     sample_period_s: float
+    chosen_curve_speeds_mps: FloatArray = field(default_factory=lambda: np.zeros(0))
 
 
 def simulate_free_speed(road: Road, params: VirtualDriverParams,
                         speed_choice: SpeedChoiceParams, *, rng: np.random.Generator,
                         initial_speed_mps: float = 20.0, max_duration_s: float = 3600.0,
                         vehicle: VehicleParams = DEFAULT_VEHICLE,
-                        substeps: int = 5) -> FreeSpeedResult:
+                        substeps: int = 5,
+                        experience: PathErrorExperience | None = None) -> FreeSpeedResult:
     """Drive `road` from its start to its end choosing the speed.
 
     Parameters
@@ -142,6 +148,9 @@ def simulate_free_speed(road: Road, params: VirtualDriverParams,
         The vehicle driven (and learnt by the driver).
     substeps : int, optional
         RK4 steps per driver sample (5: 100 Hz at T = 0.05 s).
+    experience : PathErrorExperience, optional
+        With ``speed_choice.model == 'path_error'``: the driver's experience so far (from
+        earlier drives); it is updated in place curve by curve, so drives in a row learn.
 
     Returns
     -------
@@ -165,7 +174,7 @@ def simulate_free_speed(road: Road, params: VirtualDriverParams,
     T = params.driver.sample_period_s
     s0 = float(road.s_m[0])
     driver = DriverStepper(params, road, vehicle=vehicle, speed_choice=speed_choice, rng=rng,
-                           s_hint_m=s0)
+                           s_hint_m=s0, experience=experience)
     plant = VehicleIntegrator(vehicle, T / substeps)
     x0, y0 = road.position_at(s0)
     state = initial_state(speed_mps=initial_speed_mps, x_m=float(x0), y_m=float(y0),
@@ -203,4 +212,11 @@ def simulate_free_speed(road: Road, params: VirtualDriverParams,
         throttle_ratio=c[:, 1], brake_ratio=c[:, 2], design_speed_mps=c[:, 3],
         target_speed_mps=c[:, 4], s_m=err.s_m, lateral_error_m=err.lateral_error_m,
         heading_error_rad=err.heading_error_rad, lane_width_m=err.lane_width_m,
-        sample_period_s=T)
+        sample_period_s=T, chosen_curve_speeds_mps=_chosen_speeds(driver))
+
+
+def _chosen_speeds(driver: DriverStepper) -> FloatArray:
+    chooser = getattr(driver.driver, 'chooser', None)
+    if chooser is None:
+        return np.zeros(0)
+    return np.array([c.speed_mps for c in chooser.choices], dtype=np.float64)

@@ -35,6 +35,8 @@ has a spectral radius below ``1 - stability_margin``, and reports it.
 
 from __future__ import annotations
 
+import math
+import os
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -46,17 +48,26 @@ from driver_sim.core.longitudinal_model import STANDSTILL_SPEED_MPS
 from driver_sim.core.lqr_driver import DriverStep, LqrPreviewDriver, VirtualDriverParams
 from driver_sim.core.lqr_preview import DriverGains, driver_gains
 from driver_sim.core.param_meta import ParamMeta, param
+from driver_sim.core.path_error_speed import (
+    PathErrorChoiceParams,
+    PathErrorExperience,
+    PathErrorSpeedChooser,
+)
 from driver_sim.core.road import Road
 from driver_sim.core.speed_models import TABLE_2_1, surface_speed_mps
 from driver_sim.core.stability import closed_loop_stability
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
 from driver_sim.errors import ConfigError, DriverSimWarning
 
-__all__ = ['COEFFICIENT_META', 'WEIGHT_SCHEDULE_META', 'FreeSpeedDriver', 'SpeedChoiceParams',
+__all__ = ['COEFFICIENT_META', 'SPEED_CHOICE_MODELS', 'WEIGHT_SCHEDULE_META', 'FreeSpeedDriver',
+           'SpeedChoiceParams',
            'SpeedProfile', 'TABLE_5_4_TYPICAL', 'design_speed_mps', 'pedal_command',
            'scheduled_weights']
 
 FloatArray = npt.NDArray[np.float64]
+
+#: How the curve speeds are chosen: the eq. 2.3 surface, or predicted path error.
+SPEED_CHOICE_MODELS = ('regression', 'path_error')
 
 #: Table 5.4, subjects 2-5 (typical, G_I, 2.5 m road): (speed [m/s], q_y, q_theta).
 TABLE_5_4_TYPICAL = ((20.0, 0.140, 19.4), (40.0, 0.0809, 16.8))
@@ -115,8 +126,15 @@ class SpeedChoiceParams:
                                        'of this width', range=(0.001, 100.0))
     weight_schedule: tuple[tuple[float, float, float], ...] = ()
     stability_margin: float = 0.01
+    model: str = param('regression', unit='', doc='curve speeds from the eq. 2.3 surface '
+                       '(regression) or from predicted path error (path_error, section 2.3)',
+                       choices=SPEED_CHOICE_MODELS)
+    path_error: PathErrorChoiceParams = field(default_factory=PathErrorChoiceParams)
 
     def __post_init__(self) -> None:
+        if self.model not in SPEED_CHOICE_MODELS:
+            raise ConfigError(f'unknown speed_choice.model {self.model!r}; valid: '
+                              f'{", ".join(SPEED_CHOICE_MODELS)}')
         rows = tuple(tuple(float(v) for v in row) for row in self.weight_schedule)
         if any(len(r) != 3 or not all(np.isfinite(r)) or min(r) <= 0.0 for r in rows):
             raise ConfigError(f'weight_schedule rows must be (speed_mps, q_y, q_theta), all '
@@ -138,6 +156,14 @@ class SpeedChoiceParams:
         if not (np.isfinite(self.lookahead_s) and self.lookahead_s >= 0.0):
             raise ConfigError(f'speed choice lookahead_s must be >= 0, got '
                               f'{self.lookahead_s!r}')
+
+
+def profile_grid(road: Road, spacing_m: float = 1.0) -> FloatArray:
+    """The distances a speed profile is tabulated at: `spacing_m` apart from the start."""
+    if not (np.isfinite(spacing_m) and spacing_m > 0.0):
+        raise ConfigError(f'spacing_m must be > 0, got {spacing_m!r}')
+    n = int(np.ceil(road.length_m / spacing_m)) + 1
+    return np.asarray(road.s_m[0] + spacing_m * np.arange(n), dtype=np.float64)
 
 
 @dataclass(frozen=True, slots=True)
@@ -175,21 +201,25 @@ class SpeedProfile:
         SpeedProfile
             The profile.
         """
-        if not (np.isfinite(spacing_m) and spacing_m > 0.0):
-            raise ConfigError(f'spacing_m must be > 0, got {spacing_m!r}')
-        n = int(np.ceil(road.length_m / spacing_m)) + 1
-        s = road.s_m[0] + spacing_m * np.arange(n)
+        s = profile_grid(road, spacing_m)
         curv = np.abs(road.curvature_at(s))
         with np.errstate(divide='ignore'):
             radius = np.reciprocal(curv)
-        allowed = np.minimum(surface_speed_mps(radius, road.width_at(s), params.coefficients),
-                             params.max_speed_mps)
-        allowed = np.maximum(allowed, STANDSTILL_SPEED_MPS)
+        allowed = surface_speed_mps(radius, road.width_at(s), params.coefficients)
+        return cls.from_allowed(s, allowed, params)
+
+    @classmethod
+    def from_allowed(cls, s_m: FloatArray, allowed_mps: FloatArray,
+                     params: SpeedChoiceParams) -> SpeedProfile:
+        """The profile of an allowed speed on a uniform grid (capped at ``max_speed_mps``,
+        the braking envelope of ``decel_mps2`` brought forward from each slower part)."""
+        allowed = np.maximum(np.minimum(allowed_mps, params.max_speed_mps),
+                             STANDSTILL_SPEED_MPS)
         target = allowed.copy()
-        step = 2.0 * params.decel_mps2 * spacing_m
-        for i in range(n - 2, -1, -1):   # the braking envelope, from the end backwards
-            target[i] = min(target[i], np.sqrt(target[i + 1] ** 2 + step))
-        return cls(s, allowed, target)
+        step = 2.0 * params.decel_mps2 * (float(s_m[1] - s_m[0]) if s_m.size > 1 else 1.0)
+        for i in range(s_m.size - 2, -1, -1):   # the braking envelope, from the end back
+            target[i] = min(target[i], math.sqrt(target[i + 1] ** 2 + step))
+        return cls(s_m, allowed, target)
 
     def target_at(self, s_m: float) -> float:
         """U_t at `s_m` (held beyond the ends) [m/s]."""
@@ -308,7 +338,8 @@ class FreeSpeedDriver:
     def __init__(self, params: VirtualDriverParams, speed_choice: SpeedChoiceParams,
                  road: Road, vehicle: VehicleParams = DEFAULT_VEHICLE, *,
                  rng: np.random.Generator | None = None,
-                 noise_source: Callable[[], float] | None = None) -> None:
+                 noise_source: Callable[[], float] | None = None,
+                 experience: PathErrorExperience | None = None) -> None:
         self.params, self.speed_choice, self.vehicle = params, speed_choice, vehicle
         self._rng, self._noise_source = rng, noise_source
         self._gains: dict[float, DriverGains] = {}
@@ -316,9 +347,44 @@ class FreeSpeedDriver:
         self.design_speed_mps = 0.0
         self.redesigns = 0
         self.stable_speed_mps = self._stability_limit()
-        capped = replace(speed_choice, max_speed_mps=min(speed_choice.max_speed_mps,
-                                                         self.stable_speed_mps))
-        self.profile = SpeedProfile.for_road(road, capped)
+        self._capped = replace(speed_choice, max_speed_mps=min(speed_choice.max_speed_mps,
+                                                               self.stable_speed_mps))
+        self.chooser: PathErrorSpeedChooser | None = None
+        if speed_choice.model == 'path_error':
+            if experience is None and speed_choice.path_error.experience_file:
+                path = speed_choice.path_error.experience_file
+                if os.path.exists(path):
+                    experience = PathErrorExperience.load(path)
+            self.chooser = PathErrorSpeedChooser(
+                params, speed_choice.path_error, road, vehicle, gains_for=self._design,
+                speeds_mps=self._bands(self._capped.max_speed_mps), experience=experience)
+            self._grid = profile_grid(road)
+            self.profile = self._path_error_profile()
+        else:
+            self.profile = SpeedProfile.for_road(road, self._capped)
+
+    def _bands(self, up_to_mps: float) -> FloatArray:
+        """The design speeds (band centres) from the lowest to `up_to_mps`."""
+        sc = self.speed_choice
+        first = design_speed_mps(0.0, sc)
+        n = int(np.floor((up_to_mps - first) / sc.gain_speed_step_mps + 1e-9)) + 1
+        return np.asarray(first + sc.gain_speed_step_mps * np.arange(max(n, 0)),
+                          dtype=np.float64)
+
+    def _path_error_profile(self) -> SpeedProfile:
+        """Straights at the cap, each curve (its transitions too) at its chosen speed."""
+        assert self.chooser is not None
+        s = self._grid
+        allowed = np.full(s.size, self._capped.max_speed_mps)
+        for a, b, u in self.chooser.curve_speeds():
+            allowed[(s >= a) & (s <= b)] = u
+        return SpeedProfile.from_allowed(s, allowed, self._capped)
+
+    def observe(self, s_p0_m: float, y_p0_m: float, speed_mps: float) -> None:
+        """One driver instant seen by the path-error speed choice (nothing otherwise): a
+        curve just passed is learnt from and the remaining curves' speeds re-chosen."""
+        if self.chooser is not None and self.chooser.observe(s_p0_m, y_p0_m, speed_mps):
+            self.profile = self._path_error_profile()
 
     def _design(self, u_d: float) -> DriverGains:
         if u_d not in self._gains:

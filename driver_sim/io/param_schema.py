@@ -28,6 +28,7 @@ from driver_sim.core.driver_model import DriverParams
 from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.noise import NoiseParams
 from driver_sim.core.param_meta import ParamMeta, param, param_meta
+from driver_sim.core.path_error_speed import PathErrorChoiceParams
 from driver_sim.core.speed_control import (
     COEFFICIENT_META,
     WEIGHT_SCHEDULE_META,
@@ -292,7 +293,8 @@ DRIVER = ParamGroup(
 # -- speed choice ---------------------------------------------------------------------------
 
 _SPEED_SCALARS = ('max_speed_mps', 'decel_mps2', 'lookahead_s', 'time_constant_s',
-                  'gain_speed_step_mps')
+                  'gain_speed_step_mps', 'model')
+_PATH_ERROR_FIELDS = tuple(f.name for f in dataclasses.fields(PathErrorChoiceParams))
 _ENABLED = Param('enabled', bool, False, ParamMeta(
     '', 'choose the speed with the pedals in free-speed trials (speed_mps 0)'))
 
@@ -306,6 +308,8 @@ def _build_speed_choice(v: dict[str, Any]) -> SpeedChoiceParams | None:
                           f'length, got {[len(r) for r in rows]}')
     return SpeedChoiceParams(coefficients={k: v[k] for k in COEFFICIENT_META},
                              weight_schedule=tuple(zip(*rows)),
+                             path_error=PathErrorChoiceParams(
+                                 **{k: v[k] for k in _PATH_ERROR_FIELDS}),
                              **{k: v[k] for k in _SPEED_SCALARS})
 
 
@@ -316,7 +320,8 @@ SPEED_CHOICE = ParamGroup(
     (_ENABLED,
      *(Param(k, float, TABLE_2_1[k], m) for k, m in COEFFICIENT_META.items()),
      *fields_of(SpeedChoiceParams, _SPEED_SCALARS),
-     *(Param(k, list, None, m) for k, m in WEIGHT_SCHEDULE_META.items())),
+     *(Param(k, list, None, m) for k, m in WEIGHT_SCHEDULE_META.items()),
+     *fields_of(PathErrorChoiceParams)),
     _build_speed_choice, prefix='speed_choice.')
 
 

@@ -21,6 +21,7 @@ import numpy as np
 from rclpy.node import Node
 
 from driver_sim.core.driver_step import DriverStepper
+from driver_sim.core.path_error_speed import PathErrorExperience
 from driver_sim.core.speed_control import FreeSpeedDriver
 from driver_sim.io.param_schema import DRIVER, DriverSetup
 from driver_sim.io.params_file import driver_mapping
@@ -72,6 +73,7 @@ class VirtualDriverNode(Node):
         self._matching = StreamMatching(self)
         self._road, self._trial = None, TrialReadiness()
         self._driver: DriverStepper | None = None   # one per trial: hint, delay, noise
+        self._experience: PathErrorExperience | None = None
         self._speed = 0.0
         self._counts = {'samples': 0, 'saturated': 0}
         Diagnostics(self, 'virtual_driver', lambda: (
@@ -111,12 +113,17 @@ class VirtualDriverNode(Node):
         stepper = DriverStepper(   # one noise stream per trial, reproducible from the seed
             self._params, self._road, vehicle=self._vehicle, speed_mps=None if free else speed,
             speed_choice=self._speed_choice if free else None,
-            rng=np.random.default_rng([self._seed, self._trial.index]))
+            rng=np.random.default_rng([self._seed, self._trial.index]),
+            experience=self._experience)   # a path-error driver learns across trials
         self._speed = speed
         model = self._params.driver.model
         if isinstance(stepper.driver, FreeSpeedDriver):
             self.get_logger().info(f'{model} choosing its speed, at most '
                                    f'{stepper.driver.stable_speed_mps:g} m/s (steering stability)')
+            if stepper.driver.chooser is not None:
+                self._experience = stepper.driver.chooser.experience
+                self.get_logger().info(f'path-error speed choice, experience of '
+                                       f'{self._experience.curves} curves')
         else:
             self.get_logger().info(f'{model} designed for {speed:g} m/s')
         return stepper

@@ -16,6 +16,7 @@ from driver_sim.core.driver_model import DriverParams
 from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.noise import NoiseParams
 from driver_sim.core.param_meta import param_meta
+from driver_sim.core.path_error_speed import PathErrorChoiceParams
 from driver_sim.core.speed_control import SpeedChoiceParams
 from driver_sim.core.vehicle_model import VehicleParams
 from driver_sim.errors import ConfigError
@@ -36,8 +37,10 @@ NOT_KEYS = {(VirtualDriverParams, 'driver'), (VirtualDriverParams, 'noise'),
             (BridgeParams, 'limits'), (NoiseParams, 'pole_freq_hz'),
             (NoiseParams, 'zero_freq_hz'), (SpeedChoiceParams, 'coefficients'),
             (SpeedChoiceParams, 'weight_schedule'), (SpeedChoiceParams, 'stability_margin'),
+            (SpeedChoiceParams, 'path_error'),
             (DriverSetup, 'params')}
-DATACLASSES = (DriverParams, VirtualDriverParams, NoiseParams, SpeedChoiceParams, VehicleParams,
+DATACLASSES = (DriverParams, VirtualDriverParams, NoiseParams, SpeedChoiceParams,
+               PathErrorChoiceParams, VehicleParams,
                BusConfig, BridgeParams, TorqueLimits, DeviceParams, ColumnParams, HandParams,
                DriverSetup, RoadSpec)
 
