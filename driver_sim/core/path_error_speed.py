@@ -443,7 +443,7 @@ class PathErrorSpeedChooser:
             rho = self.predicted_error_m(self.speeds_mps, k)
             made = choose_speed(self.speeds_mps, rho, k, sec['width_m'], self.choice,
                                 vehicle_width_m=self.vehicle_width_m)
-            if not made.feasible and i == first:
+            if not made.feasible and i == first and self.choice.strategy == 'variable_risk':
                 warnings.warn(f'curve at S = {sec["s_start_m"]:.0f} m (R = '
                               f'{sec["radius_m"]:.0f} m, W = {sec["width_m"]} m): no stable '
                               f'speed from {self.speeds_mps[0]:g} m/s keeps the predicted '
