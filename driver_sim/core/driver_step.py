@@ -238,7 +238,13 @@ class DriverStepper:
         u = float(x[5])
         T = self.sample_period_s
         drv = self.driver
-        u_d = drv.schedule(u) if isinstance(drv, FreeSpeedDriver) else self._fixed_speed
+        if isinstance(drv, FreeSpeedDriver):   # the lane where the search starts (sec. 5.5)
+            width = (None if not drv.speed_choice.width_schedule else float(
+                self.road.width_at(self._s_hint if self._s_hint is not None
+                                   else float(self.road.s_m[0]))))
+            u_d = drv.schedule(u, width)
+        else:
+            u_d = self._fixed_speed
         pv = preview_offsets(self.road, float(x[0]), float(x[1]), float(x[2]), speed_mps=u_d,
                              sample_period_s=T, preview_points=self._n_p,
                              s_hint_m=self._s_hint)

@@ -380,7 +380,8 @@ class PathErrorSpeedChooser:
     vehicle : VehicleParams
         The vehicle.
     gains_for : callable
-        ``design speed -> DriverGains`` (the free-speed driver's cached designs).
+        ``(design speed, lane width) -> DriverGains`` (the free-speed driver's cached
+        designs; the width matters with a section-5.5 width schedule).
     speeds_mps : (m,) array_like
         The candidate speeds: the stable design bands.
     experience : PathErrorExperience, optional
@@ -392,12 +393,14 @@ class PathErrorSpeedChooser:
 
     def __init__(self, params: VirtualDriverParams, choice: PathErrorChoiceParams,
                  road: Road, vehicle: VehicleParams, *,
-                 gains_for: Callable[[float], DriverGains], speeds_mps: npt.ArrayLike,
+                 gains_for: Callable[[float, float], DriverGains],
+                 speeds_mps: npt.ArrayLike,
                  experience: PathErrorExperience | None = None,
                  vehicle_width_m: float = VEHICLE_WIDTH_M) -> None:
         self.choice = choice
         self.vehicle_width_m = vehicle_width_m
-        self.predictor = PathErrorPredictor(params, vehicle=vehicle, gains_for=gains_for)
+        self._params, self._vehicle, self._gains_for = params, vehicle, gains_for
+        self._predictors: dict[float, PathErrorPredictor] = {}
         self.speeds_mps = np.asarray(speeds_mps, dtype=float)
         self.speeds_mps = self.speeds_mps[self.speeds_mps >= choice.min_speed_mps]
         if self.speeds_mps.size == 0:
@@ -419,19 +422,31 @@ class PathErrorSpeedChooser:
         self._speeds: list[float] = []
         self.decide(0)
 
-    def prior_error_m(self, speed_mps: npt.ArrayLike, curvature_1pm: float) -> FloatArray:
-        """rho_prior at each speed (module docstring)."""
+    def predictor(self, width_m: float) -> PathErrorPredictor:
+        """The analytic prediction of the driver as it steers on a lane of `width_m`."""
+        w = float(width_m)
+        if w not in self._predictors:
+            self._predictors[w] = PathErrorPredictor(
+                self._params, vehicle=self._vehicle,
+                gains_for=lambda u: self._gains_for(u, w))
+        return self._predictors[w]
+
+    def prior_error_m(self, speed_mps: npt.ArrayLike, curvature_1pm: float,
+                      width_m: float) -> FloatArray:
+        """rho_prior at each speed on a curve of `curvature_1pm`, lane `width_m`."""
         u = np.atleast_1d(np.asarray(speed_mps, dtype=float))
         if self.choice.prior == 'uninformed':
             return np.full(u.size, self.choice.prior_error_m)
+        pred = self.predictor(width_m)
         return self.choice.prior_scale * np.array([
-            self.predictor.steady_state(float(v), curvature_1pm).percentile_m(
+            pred.steady_state(float(v), curvature_1pm).percentile_m(
                 self.choice.risk_percentile) for v in u])
 
-    def predicted_error_m(self, speed_mps: npt.ArrayLike, curvature_1pm: float) -> FloatArray:
+    def predicted_error_m(self, speed_mps: npt.ArrayLike, curvature_1pm: float,
+                          width_m: float) -> FloatArray:
         """rho_hat: the prior corrected by experience."""
         c = self.experience.correction()
-        prior = self.prior_error_m(speed_mps, curvature_1pm)
+        prior = self.prior_error_m(speed_mps, curvature_1pm, width_m)
         with np.errstate(over='ignore', invalid='ignore'):
             return np.asarray(prior * np.exp(_features(speed_mps, curvature_1pm) @ c))
 
@@ -440,7 +455,7 @@ class PathErrorSpeedChooser:
         for i in range(first, len(self.sections)):
             sec = self.sections[i]
             k = sec['direction'] / sec['radius_m']
-            rho = self.predicted_error_m(self.speeds_mps, k)
+            rho = self.predicted_error_m(self.speeds_mps, k, sec['width_m'])
             made = choose_speed(self.speeds_mps, rho, k, sec['width_m'], self.choice,
                                 vehicle_width_m=self.vehicle_width_m)
             if not made.feasible and i == first and self.choice.strategy == 'variable_risk':
@@ -498,7 +513,8 @@ class PathErrorSpeedChooser:
         k = sec['direction'] / sec['radius_m']
         err = float(np.percentile(seen, self.choice.risk_percentile))
         grid = self.speeds_mps   # the prior at the design bands, interpolated
-        prior = float(np.interp(u, grid, self.prior_error_m(grid, k))) if u > 0.0 else math.nan
+        prior = (float(np.interp(u, grid, self.prior_error_m(grid, k, sec['width_m'])))
+                 if u > 0.0 else math.nan)
         self.experience.learn(u, k, err, prior)
         if self.choice.experience_file:
             self.experience.save(self.choice.experience_file)
@@ -538,7 +554,7 @@ class WeightFit:
 
 def fit_choice_weights(radius_m: npt.ArrayLike, width_m: npt.ArrayLike,
                        speed_mps: npt.ArrayLike,
-                       predicted_error: Callable[[FloatArray, float], FloatArray],
+                       predicted_error: Callable[[FloatArray, float, float], FloatArray],
                        speeds_mps: npt.ArrayLike, *, w_path_error: float = 1.0,
                        fit_lateral_accel: bool = True,
                        vehicle_width_m: float = VEHICLE_WIDTH_M) -> WeightFit:
@@ -555,8 +571,8 @@ def fit_choice_weights(radius_m: npt.ArrayLike, width_m: npt.ArrayLike,
     radius_m, width_m, speed_mps : (n,) array_like
         Each curve's R, W and the mean speed driven there (e.g. `CurveObservation`).
     predicted_error : callable
-        ``(speeds, curvature) -> rho_lambda`` the driver is taken to expect (e.g. its
-        identified steering model's `PathErrorPredictor`, the analytic prior).
+        ``(speeds, curvature, width) -> rho_lambda`` the driver is taken to expect (e.g.
+        `PathErrorSpeedChooser.prior_error_m`: its steering model's analytic prediction).
     speeds_mps : (m,) array_like
         Candidate speeds (the stable design bands), increasing, uniformly spaced.
     w_path_error : float, optional
@@ -592,7 +608,8 @@ def fit_choice_weights(radius_m: npt.ArrayLike, width_m: npt.ArrayLike,
                           f'candidate speeds {grid[0]:g}-{grid[-1]:g} m/s')
     k = 1.0 / R
     tol = 0.5 * (W - vehicle_width_m)
-    rho = [np.asarray(predicted_error(grid, float(kj)), dtype=float) for kj in k]
+    rho = [np.asarray(predicted_error(grid, float(kj), float(wj)), dtype=float)
+           for kj, wj in zip(k, W)]
     slope = np.array([np.interp(u, grid, np.gradient(r, grid)) for u, r in zip(U, rho)])
     # 1. first-order condition: [2 U k, -1/U^2] . (W2, W3) = -W1 rho' / tol
     A = np.column_stack([2.0 * U * k, -1.0 / U ** 2])[:, 2 - n_w:]

@@ -60,7 +60,7 @@ from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
 from driver_sim.errors import ConfigError, DriverSimWarning
 
 __all__ = ['COEFFICIENT_META', 'SPEED_CHOICE_MODELS', 'WEIGHT_SCHEDULE_META', 'FreeSpeedDriver',
-           'SpeedChoiceParams',
+           'SpeedChoiceParams', 'WIDTH_SCHEDULE_META',
            'SpeedProfile', 'TABLE_5_4_TYPICAL', 'design_speed_mps', 'pedal_command',
            'scheduled_weights']
 
@@ -84,6 +84,13 @@ WEIGHT_SCHEDULE_META = {
     'weight_speeds_mps': ParamMeta('m/s', 'steering-weight schedule: speeds'),
     'weight_q_y': ParamMeta('1/m^2', 'steering-weight schedule: q_y at those speeds'),
     'weight_q_theta': ParamMeta('1/rad^2', 'steering-weight schedule: q_theta at those speeds'),
+}
+#: `SpeedChoiceParams.width_schedule`, column by column (rows: width_m, factors).
+WIDTH_SCHEDULE_META = {
+    'weight_widths_m': ParamMeta('m', 'section 5.5 width schedule: lane widths'),
+    'weight_width_q_y_factor': ParamMeta('-', 'width schedule: q_y multiplied by this'),
+    'weight_width_q_theta_factor': ParamMeta('-', 'width schedule: q_theta multiplied by '
+                                             'this'),
 }
 
 
@@ -111,6 +118,15 @@ class SpeedChoiceParams:
     stability_margin : float
         The speed is capped where the steering loop's spectral radius reaches
         ``1 - stability_margin``.
+    width_schedule : tuple of (width_m, q_y_factor, q_theta_factor)
+        Section 5.5: "both q_y and q_theta change with width", so driver effort may vary
+        with the lane instead of through lambda (Figure 2.27). The weights at speed U on a
+        lane of width W are those of `weight_schedule` (or the driver's) times the factors,
+        log-linear in W through the rows; empty: no change with width.
+    model : str
+        ``'regression'`` (eq. 2.3) or ``'path_error'`` (`core.path_error_speed`).
+    path_error : PathErrorChoiceParams
+        The path-error driver's strategy, weights, prior and forgetting.
     """
 
     coefficients: dict[str, float] = field(default_factory=lambda: dict(TABLE_2_1))
@@ -126,6 +142,7 @@ class SpeedChoiceParams:
                                        'of this width', range=(0.001, 100.0))
     weight_schedule: tuple[tuple[float, float, float], ...] = ()
     stability_margin: float = 0.01
+    width_schedule: tuple[tuple[float, float, float], ...] = ()
     model: str = param('regression', unit='', doc='curve speeds from the eq. 2.3 surface '
                        '(regression) or from predicted path error (path_error, section 2.3)',
                        choices=SPEED_CHOICE_MODELS)
@@ -142,6 +159,13 @@ class SpeedChoiceParams:
         if len({r[0] for r in rows}) != len(rows):
             raise ConfigError(f'weight_schedule has a speed twice: {self.weight_schedule!r}')
         object.__setattr__(self, 'weight_schedule', tuple(sorted(rows)))
+        wrows = tuple(tuple(float(v) for v in row) for row in self.width_schedule)
+        if any(len(r) != 3 or not all(np.isfinite(r)) or min(r) <= 0.0 for r in wrows):
+            raise ConfigError(f'width_schedule rows must be (width_m, q_y_factor, '
+                              f'q_theta_factor), all > 0, got {self.width_schedule!r}')
+        if len({r[0] for r in wrows}) != len(wrows):
+            raise ConfigError(f'width_schedule has a width twice: {self.width_schedule!r}')
+        object.__setattr__(self, 'width_schedule', tuple(sorted(wrows)))
         missing = sorted(set(TABLE_2_1) - set(self.coefficients))
         if missing:
             raise ConfigError(f'speed-choice coefficients lack {", ".join(missing)}; give all '
@@ -342,11 +366,16 @@ class FreeSpeedDriver:
                  experience: PathErrorExperience | None = None) -> None:
         self.params, self.speed_choice, self.vehicle = params, speed_choice, vehicle
         self._rng, self._noise_source = rng, noise_source
-        self._gains: dict[float, DriverGains] = {}
+        self._gains: dict[tuple[float, float, float], DriverGains] = {}
         self._steering: LqrPreviewDriver | None = None
         self.design_speed_mps = 0.0
+        self._factors = (1.0, 1.0)
         self.redesigns = 0
-        self.stable_speed_mps = self._stability_limit()
+        # with a width schedule every lane width of the road has its own designs
+        self._widths: tuple[float | None, ...] = (
+            tuple(sorted({float(w) for w in road.width_m})) if speed_choice.width_schedule
+            else (None,))
+        self.stable_speed_mps = min(self._stability_limit(w) for w in self._widths)
         self._capped = replace(speed_choice, max_speed_mps=min(speed_choice.max_speed_mps,
                                                                self.stable_speed_mps))
         self.chooser: PathErrorSpeedChooser | None = None
@@ -386,16 +415,27 @@ class FreeSpeedDriver:
         if self.chooser is not None and self.chooser.observe(s_p0_m, y_p0_m, speed_mps):
             self.profile = self._path_error_profile()
 
-    def _design(self, u_d: float) -> DriverGains:
-        if u_d not in self._gains:
+    def width_factors(self, width_m: float | None) -> tuple[float, float]:
+        """The section-5.5 factors on {q_y, q_theta} on a lane of `width_m` (1, 1 without
+        a width schedule)."""
+        ws = self.speed_choice.width_schedule
+        if not ws or width_m is None:
+            return 1.0, 1.0
+        return scheduled_weights(width_m, ws)   # log-linear in width, as in speed
+
+    def _design(self, u_d: float, width_m: float | None = None) -> DriverGains:
+        key = (u_d, *self.width_factors(width_m))
+        if key not in self._gains:
             driver = self.params.driver
+            q_y, q_theta = driver.q_y, driver.q_theta
             if self.speed_choice.weight_schedule:
                 q_y, q_theta = scheduled_weights(u_d, self.speed_choice.weight_schedule)
-                driver = driver.replace(q_y=q_y, q_theta=q_theta)
-            self._gains[u_d] = driver_gains(driver, u_d, self.vehicle)
-        return self._gains[u_d]
+            if key[1:] != (1.0, 1.0) or self.speed_choice.weight_schedule:
+                driver = driver.replace(q_y=q_y * key[1], q_theta=q_theta * key[2])
+            self._gains[key] = driver_gains(driver, u_d, self.vehicle)
+        return self._gains[key]
 
-    def _stability_limit(self) -> float:
+    def _stability_limit(self, width_m: float | None = None) -> float:
         sc = self.speed_choice
         limit = 1.0 - sc.stability_margin
         stable = 0.0
@@ -403,7 +443,7 @@ class FreeSpeedDriver:
         while u <= sc.max_speed_mps + 1e-9:
             with warnings.catch_warnings():   # bands never driven need not warn
                 warnings.simplefilter('ignore', DriverSimWarning)
-                gains = self._design(u)
+                gains = self._design(u, width_m)
             loop = closed_loop_stability(gains,
                                          loop_delay_steps=self.params.loop_delay_steps,
                                          vehicle=self.vehicle)
@@ -412,20 +452,25 @@ class FreeSpeedDriver:
             stable = u
             u += sc.gain_speed_step_mps
         if stable == 0.0:
-            raise ConfigError(f'{self.params.driver.model} with these weights and a '
+            lane = '' if width_m is None else f' (weights of the {width_m:g} m lane)'
+            raise ConfigError(f'{self.params.driver.model} with these weights{lane} and a '
                               f'{self.params.loop_delay_s} s delay is not stable even at '
                               f'{design_speed_mps(0.0, sc):g} m/s on this vehicle; lower the '
                               'weights or the delay')
         return stable if u <= sc.max_speed_mps + 1e-9 else sc.max_speed_mps
 
-    def schedule(self, speed_mps: float) -> float:
-        """Pick (and if needed design) the steering gains for `speed_mps`; returns the
-        design speed, which also sets the preview spacing ``U_d T``."""
+    def schedule(self, speed_mps: float, width_m: float | None = None) -> float:
+        """Pick (and if needed design) the steering gains for `speed_mps` (and, with a
+        width schedule, the lane's `width_m`); returns the design speed, which also sets
+        the preview spacing ``U_d T``."""
         step = self.speed_choice.gain_speed_step_mps
-        if self._steering is not None and abs(speed_mps - self.design_speed_mps) <= 0.6 * step:
+        factors = self.width_factors(width_m)
+        if (self._steering is not None and factors == self._factors
+                and abs(speed_mps - self.design_speed_mps) <= 0.6 * step):
             return self.design_speed_mps
         u_d = design_speed_mps(speed_mps, self.speed_choice)
-        gains = self._design(u_d)
+        self._factors = factors
+        gains = self._design(u_d, width_m)
         if self._steering is None:
             self._steering = LqrPreviewDriver(self.params, u_d, self.vehicle, rng=self._rng,
                                               noise_source=self._noise_source, gains=gains)

@@ -32,6 +32,7 @@ from driver_sim.core.path_error_speed import PathErrorChoiceParams
 from driver_sim.core.speed_control import (
     COEFFICIENT_META,
     WEIGHT_SCHEDULE_META,
+    WIDTH_SCHEDULE_META,
     SpeedChoiceParams,
 )
 from driver_sim.core.speed_models import TABLE_2_1
@@ -306,8 +307,13 @@ def _build_speed_choice(v: dict[str, Any]) -> SpeedChoiceParams | None:
     if len({len(r) for r in rows}) != 1:
         raise ConfigError(f'speed_choice.{", ".join(WEIGHT_SCHEDULE_META)} must have one '
                           f'length, got {[len(r) for r in rows]}')
+    wrows = [v[k] or [] for k in WIDTH_SCHEDULE_META]
+    if len({len(r) for r in wrows}) != 1:
+        raise ConfigError(f'speed_choice.{", ".join(WIDTH_SCHEDULE_META)} must have one '
+                          f'length, got {[len(r) for r in wrows]}')
     return SpeedChoiceParams(coefficients={k: v[k] for k in COEFFICIENT_META},
                              weight_schedule=tuple(zip(*rows)),
+                             width_schedule=tuple(zip(*wrows)),
                              path_error=PathErrorChoiceParams(
                                  **{k: v[k] for k in _PATH_ERROR_FIELDS}),
                              **{k: v[k] for k in _SPEED_SCALARS})
@@ -321,6 +327,7 @@ SPEED_CHOICE = ParamGroup(
      *(Param(k, float, TABLE_2_1[k], m) for k, m in COEFFICIENT_META.items()),
      *fields_of(SpeedChoiceParams, _SPEED_SCALARS),
      *(Param(k, list, None, m) for k, m in WEIGHT_SCHEDULE_META.items()),
+     *(Param(k, list, None, m) for k, m in WIDTH_SCHEDULE_META.items()),
      *fields_of(PathErrorChoiceParams)),
     _build_speed_choice, prefix='speed_choice.')
 

@@ -196,8 +196,31 @@ def test_weights_are_recovered_within_20_percent_from_a_virtual_driver():
 
 def test_fit_refuses_too_few_curves_and_speeds_off_the_grid():
     grid = np.arange(5.0, 61.0)
-    rho = lambda u, k: 0.01 * u   # noqa: E731
+    rho = lambda u, k, w: 0.01 * u   # noqa: E731
     with pytest.raises(ConfigError, match='more than 2 curves'):
         fit_choice_weights([66.0, 94.0], [3.2, 3.2], [20.0, 25.0], rho, grid)
     with pytest.raises(ConfigError, match='outside the candidate speeds'):
         fit_choice_weights([66.0, 94.0, 129.0], [3.2] * 3, [20.0, 25.0, 70.0], rho, grid)
+
+
+def test_section_5_5_width_schedule_sets_the_steering_weights_per_lane():
+    """Section 5.5: q_y and q_theta change with width. Tighter lateral control on the narrow
+    lane (q_y x 2) predicts less path error there; the factors are log-linear in width."""
+    road = chapter2_experiment(rng=np.random.default_rng(0), widths_m=(2.4, 4.2),
+                               radii_m=(129.0,), straight_m=300.0)
+    plain = _choice()
+    sched = replace(plain, width_schedule=((4.2, 0.5, 1.0), (2.4, 2.0, 1.0)))
+    assert sched.width_schedule[0][0] == 2.4                      # sorted by width
+    drv = FreeSpeedDriver(_typical(), sched, road)
+    assert drv.width_factors(3.3) == pytest.approx((1.0, 1.0))    # the log-midpoint
+    assert drv._design(20.0, 2.4).params.q_y == pytest.approx(2 * TABLE_5_4_TYPICAL[0][1])
+    assert drv._design(20.0, 4.2).params.q_y == pytest.approx(0.5 * TABLE_5_4_TYPICAL[0][1])
+    base = FreeSpeedDriver(_typical(), plain, road).chooser
+    k = 1.0 / 129.0
+    tight = drv.chooser.prior_error_m([30.0], k, 2.4)[0]
+    assert tight < base.prior_error_m([30.0], k, 2.4)[0]
+    assert drv.chooser.prior_error_m([30.0], k, 4.2)[0] > base.prior_error_m([30.0], k, 4.2)[0]
+    run = simulate_free_speed(road, _typical(), sched, rng=np.random.default_rng(0))
+    assert np.all(np.isfinite(run.speed_mps)) and run.chosen_curve_speeds_mps.size == 2
+    with pytest.raises(ConfigError, match='width_schedule rows'):
+        replace(plain, width_schedule=((3.0, -1.0, 1.0),))

@@ -37,7 +37,7 @@ NOT_KEYS = {(VirtualDriverParams, 'driver'), (VirtualDriverParams, 'noise'),
             (BridgeParams, 'limits'), (NoiseParams, 'pole_freq_hz'),
             (NoiseParams, 'zero_freq_hz'), (SpeedChoiceParams, 'coefficients'),
             (SpeedChoiceParams, 'weight_schedule'), (SpeedChoiceParams, 'stability_margin'),
-            (SpeedChoiceParams, 'path_error'),
+            (SpeedChoiceParams, 'path_error'), (SpeedChoiceParams, 'width_schedule'),
             (DriverSetup, 'params')}
 DATACLASSES = (DriverParams, VirtualDriverParams, NoiseParams, SpeedChoiceParams,
                PathErrorChoiceParams, VehicleParams,
