@@ -152,6 +152,37 @@ def test_offline_free_speed_drive_round_trips_table_2_1(capsys, tmp_path):
         assert fit['coefficients']['lct_s'] == pytest.approx(table_2_8[radius], rel=0.25)
 
 
+def test_offline_path_error_drive_and_its_weights_recovered_by_speed_choice(capsys, tmp_path):
+    """Issue 14, items 3 and 4, without ROS: the path-error driver (shipped file: W2 0.07,
+    W3 160) drives the 25-curve course into a bag; `speed-choice --path-error-driver`
+    recovers its weights within 20 % from the bag, and the chapter-2 analysis finds the
+    time within the lane rising with width (Figure 2.27's subject: 55 % to 96 %)."""
+    bag = tmp_path / 'ch2_path_error'
+    params = Path(__file__).resolve().parents[1] / 'params'
+    choice = params / 'drivers' / 'speed_choice_path_error.yaml'
+    d = _json(capsys, ['simulate', '--driver', str(params / 'drivers' / 'typical.yaml'),
+                       '--road', 'chapter2', '--seed', '2006', '--speed-choice', str(choice),
+                       '--duration-s', '3000', '--out', str(bag), '--json'])
+    assert d['free_speed']
+    out = _json(capsys, ['speed-choice', str(bag), '--models', 'surface', '--json',
+                         '--path-error-driver', str(params / 'drivers' / 'typical.yaml'),
+                         '--path-error-choice', str(choice)])
+    assert len(out['curves']) == 25
+    w = out['path_error_weights']
+    assert w['w_lateral_accel'] == pytest.approx(0.07, rel=0.2)
+    assert w['w_time'] == pytest.approx(160.0, rel=0.2)
+    lam = [out['risk_percentiles'][k] for k in sorted(out['risk_percentiles'], key=float)]
+    assert lam[-1] > lam[0] + 20.0
+    assert main(['speed-choice', str(bag), '--models', 'surface', '--path-error-driver',
+                 str(params / 'drivers' / 'typical.yaml'), '--path-error-choice',
+                 str(choice)]) == 0
+    assert 'path-error hypothesis (section 2.3), W1 = 1 held' in capsys.readouterr().out
+    # the 20 m/s weights alone lose stability above ~48 m/s: the speeds driven are named
+    assert main(['speed-choice', str(bag), '--models', 'surface', '--path-error-driver',
+                 str(params / 'drivers' / 'typical.yaml')]) == 2
+    assert 'lie outside the candidate speeds' in capsys.readouterr().err
+
+
 def test_version_names_the_package_and_its_git_revision(capsys):
     from driver_sim.provenance import git_revision
 

@@ -12,17 +12,25 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
+import numpy as np
+
 from driver_sim.analysis.trial_curves import trial_curves
+from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.path_error import prediction_errors, risk_percentiles
+from driver_sim.core.path_error_speed import WeightFit, fit_choice_weights
+from driver_sim.core.road import Road
+from driver_sim.core.speed_control import FreeSpeedDriver, SpeedChoiceParams
 from driver_sim.core.speed_curves import CurveObservation
 from driver_sim.core.speed_models import SPEED_MODELS, SpeedModelFit, fit_speed_model
+from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
 from driver_sim.errors import ConfigError, DriverSimWarning
 from driver_sim.io.bag_paths import expand_bags
 
-__all__ = ['MIN_CURVES_PATH_ERROR', 'SpeedChoiceAnalysis', 'analyse_speed_choice']
+__all__ = ['MIN_CURVES_PATH_ERROR', 'SpeedChoiceAnalysis', 'analyse_speed_choice',
+           'path_error_weights']
 
 #: Curves needed (each with lateral-error samples) before the path-error hypothesis is
 #: evaluated: the eq.-2.3 surface of Table 2.10 has 4 coefficients.
@@ -113,3 +121,53 @@ def analyse_speed_choice(bags: Iterable[str | Path], *,
         errors = prediction_errors(curves)
     return SpeedChoiceAnalysis(curves=tuple(curves), curve_bags=tuple(curve_bags), fits=fits,
                                risk_percentiles=risk, prediction_errors=errors)
+
+
+def path_error_weights(curves: Sequence[CurveObservation], driver: VirtualDriverParams,
+                       speed_choice: SpeedChoiceParams | None = None, *,
+                       vehicle: VehicleParams = DEFAULT_VEHICLE,
+                       fit_lateral_accel: bool = True) -> WeightFit:
+    """The path-error hypothesis fitted to recorded curve speeds (section 2.3; issue 14).
+
+    The driver is taken to predict its path error as `driver` would, analytically
+    (`core.predicted_path_error`; for a subject: its identified steering model), with the
+    prior, percentile and steering schedules of `speed_choice`; W2 and W3 of
+    ``J = W1 rho / tol + W2 Gamma + W3 / U`` are fitted to the curves' mean speeds with W1
+    held (`core.path_error_speed.fit_choice_weights`). In the cost strategy W1 and the
+    prior's scale enter only as their product, so the prior is not identified apart from
+    W1.
+
+    Parameters
+    ----------
+    curves : sequence of CurveObservation
+        E.g. ``analyse_speed_choice(bags).curves``.
+    driver : VirtualDriverParams
+        The steering model (its noise sets the predicted error).
+    speed_choice : SpeedChoiceParams, optional
+        Schedules, prior and W1 (default: the path-error defaults).
+    vehicle : VehicleParams, optional
+        The vehicle driven.
+    fit_lateral_accel : bool, optional
+        False holds W2 at 0.
+
+    Returns
+    -------
+    WeightFit
+        Weights with standard errors, and the speeds they choose.
+    """
+    sc = replace(speed_choice or SpeedChoiceParams(), model='path_error')
+    widths = sorted({c.width_m for c in curves})
+    if not widths:
+        raise ConfigError('no curves to fit the path-error weights to')
+    # a stand-in road, straight, 100 m per lane width: the designs and the stability cap
+    # need only the widths
+    n = len(widths) + 1
+    road = Road(100.0 * np.arange(n), np.zeros(n), np.array([*widths, widths[-1]]),
+                name='lane widths of the curves')
+    chooser = FreeSpeedDriver(driver, sc, road, vehicle).chooser
+    assert chooser is not None
+    return fit_choice_weights([c.radius_m for c in curves], [c.width_m for c in curves],
+                              [c.mean_speed_mps for c in curves], chooser.prior_error_m,
+                              chooser.speeds_mps, w_path_error=sc.path_error.w_path_error,
+                              fit_lateral_accel=fit_lateral_accel,
+                              vehicle_width_m=vehicle.vehicle_width_m)

@@ -13,10 +13,19 @@ import csv
 from pathlib import Path
 from typing import Any
 
-from driver_sim.analysis.speed_choice import SpeedChoiceAnalysis, analyse_speed_choice
-from driver_sim.cli.common import emit
+from driver_sim.analysis.speed_choice import (
+    SpeedChoiceAnalysis,
+    analyse_speed_choice,
+    path_error_weights,
+)
+from driver_sim.cli.common import emit, load_vehicle
 from driver_sim.core.speed_curves import CurveObservation
 from driver_sim.core.speed_models import SPEED_MODELS
+from driver_sim.io.params_file import (
+    params_for,
+    speed_choice_from_mapping,
+    virtual_driver_from_mapping,
+)
 
 __all__ = ['add_arguments', 'run']
 
@@ -31,6 +40,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help='write one row per curve (radius_m, width_m, mean_speed_mps, ...)')
     p.add_argument('--plot', metavar='DIR', default=None,
                    help='write Figures 2.6/2.9/2.13-style PNGs (needs matplotlib)')
+    p.add_argument('--path-error-driver', metavar='YAML', default=None,
+                   help='also fit the path-error hypothesis (section 2.3): W2, W3 of J = W1 '
+                        'rho/tol + W2 Gamma + W3/U for a driver who predicts its error as '
+                        'this steering model would (params/drivers/*.yaml; for a subject: '
+                        'its identified model)')
+    p.add_argument('--path-error-choice', metavar='YAML', default=None,
+                   help='with --path-error-driver: its speed choice (W1, prior, percentile, '
+                        'schedules; default: params/drivers/speed_choice_path_error.yaml\'s '
+                        'defaults)')
+    p.add_argument('--vehicle', metavar='YAML', default=None,
+                   help='with --path-error-driver: the vehicle (default: Table A.6.2)')
     p.add_argument('--json', action='store_true', help='one JSON object')
 
 
@@ -57,12 +77,29 @@ def run(args: argparse.Namespace) -> int:
             writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
             writer.writeheader()
             writer.writerows(rows)
+    if args.path_error_driver:
+        out['path_error_weights'] = _weights(result, args)
     if args.plot:
         from driver_sim.plotting import save_speed_choice_figures
 
         out['figures'] = [str(p) for p in save_speed_choice_figures(result.curves, args.plot)]
     emit(out, as_json=args.json, text=_text(out))
     return 0
+
+
+def _weights(result: SpeedChoiceAnalysis, args: argparse.Namespace) -> dict[str, Any]:
+    """--path-error-driver: the fitted weights as a dict."""
+    driver = virtual_driver_from_mapping(params_for(args.path_error_driver),
+                                         source=args.path_error_driver)[0]
+    sc = None
+    if args.path_error_choice:
+        sc = speed_choice_from_mapping(params_for(args.path_error_choice).get('speed_choice'),
+                                       source=args.path_error_choice)
+    fit = path_error_weights(result.curves, driver, sc, vehicle=load_vehicle(args.vehicle))
+    return {'w_path_error': fit.w_path_error, 'w_lateral_accel': fit.w_lateral_accel,
+            'w_time': fit.w_time, 'std_errors': fit.std_errors,
+            'rms_speed_error_mps': fit.rms_speed_error_mps,
+            'predicted_speeds_mps': [float(v) for v in fit.predicted_speeds_mps]}
 
 
 def _output(result: SpeedChoiceAnalysis) -> dict[str, Any]:
@@ -104,4 +141,11 @@ def _text(out: dict[str, Any]) -> str:
         for name, e in out['prediction_errors'].items():
             lines.append(f"prediction error {name}: mean {e['mean_mps']:.2f}, std "
                          f"{e['std_mps']:.2f} m/s (Table 2.10)")
+    if 'path_error_weights' in out:
+        w = out['path_error_weights']
+        se = w['std_errors']
+        lines.append(f"path-error hypothesis (section 2.3), W1 = {w['w_path_error']:g} held: "
+                     f"W2 = {w['w_lateral_accel']:.4g} +- {se.get('w_lateral_accel', 0.0):.2g} "
+                     f"s^2/m, W3 = {w['w_time']:.4g} +- {se['w_time']:.2g} m/s; RMS speed "
+                     f"error {w['rms_speed_error_mps']:.2f} m/s")
     return '\n'.join(lines)

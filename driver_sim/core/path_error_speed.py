@@ -605,7 +605,9 @@ def fit_choice_weights(radius_m: npt.ArrayLike, width_m: npt.ArrayLike,
                           f'{n_w} curves, of one length; got {R.size}, {W.size}, {U.size}')
     if np.any(grid[0] > U) or np.any(grid[-1] < U):
         raise ConfigError(f'observed speeds {U.min():.1f}-{U.max():.1f} m/s lie outside the '
-                          f'candidate speeds {grid[0]:g}-{grid[-1]:g} m/s')
+                          f'candidate speeds {grid[0]:g}-{grid[-1]:g} m/s (where the steering '
+                          'loop is stable); give the weight schedule the driver steers with, '
+                          'which keeps it stable at the speeds driven')
     k = 1.0 / R
     tol = 0.5 * (W - vehicle_width_m)
     rho = [np.asarray(predicted_error(grid, float(kj), float(wj)), dtype=float)

@@ -10,6 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from driver_sim.analysis.speed_choice import path_error_weights
 from driver_sim.core.free_speed import simulate_free_speed
 from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.path_error_speed import (
@@ -184,10 +185,7 @@ def test_weights_are_recovered_within_20_percent_from_a_virtual_driver():
     run = simulate_free_speed(road, _typical(), sc, rng=np.random.default_rng(1))
     curves = curve_observations(road, run.s_m, run.speed_mps, run.lateral_error_m)
     assert len(curves) == 10
-    chooser = FreeSpeedDriver(_typical(), sc, road).chooser
-    fit = fit_choice_weights([c.radius_m for c in curves], [c.width_m for c in curves],
-                             [c.mean_speed_mps for c in curves], chooser.prior_error_m,
-                             chooser.speeds_mps)
+    fit = path_error_weights(curves, _typical(), sc)
     assert fit.w_lateral_accel == pytest.approx(truth['w_lateral_accel'], rel=0.20)
     assert fit.w_time == pytest.approx(truth['w_time'], rel=0.20)
     assert 0.0 < fit.std_errors['w_time'] < fit.w_time
