@@ -222,3 +222,17 @@ def test_section_5_5_width_schedule_sets_the_steering_weights_per_lane():
     assert np.all(np.isfinite(run.speed_mps)) and run.chosen_curve_speeds_mps.size == 2
     with pytest.raises(ConfigError, match='width_schedule rows'):
         replace(plain, width_schedule=((3.0, -1.0, 1.0),))
+
+
+def test_an_uninformed_prior_expects_the_same_error_everywhere_until_it_learns():
+    road = _three_curves()
+    drv = FreeSpeedDriver(_typical(), _choice(prior='uninformed', prior_error_m=0.4), road)
+    ch = drv.chooser
+    np.testing.assert_array_equal(ch.predicted_error_m([10.0, 30.0, 50.0], 1 / 66, 3.2), 0.4)
+    # with the error flat, only W2 Gamma + W3 / U decide: U^3 = W3 / (2 W2 |kappa|)
+    sc = ch.choice
+    for choice, sec in zip(ch.choices, ch.sections):
+        best = (sc.w_time * sec['radius_m'] / (2 * sc.w_lateral_accel)) ** (1 / 3)
+        assert choice.speed_mps == pytest.approx(min(best, ch.speeds_mps[-1]), abs=0.1)
+    ch.experience.learn(30.0, 1 / 66, error_m=0.8, prior_error_m=0.4)
+    assert ch.predicted_error_m([30.0], 1 / 66, 3.2)[0] > 0.4
