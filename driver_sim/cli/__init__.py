@@ -38,6 +38,8 @@ COMMANDS = {
               '(derived-model validation)'),
     'watch': ('watch', 'watch a running session: trial, speed, lateral error, online '
               'estimates'),
+    'study': ('study', 'the chapter-5 programme with virtual subjects: drive, identify '
+              '(delay study), report'),
 }
 
 
