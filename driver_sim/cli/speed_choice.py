@@ -47,8 +47,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         'its identified model)')
     p.add_argument('--path-error-choice', metavar='YAML', default=None,
                    help='with --path-error-driver: its speed choice (W1, prior, percentile, '
-                        'schedules; default: params/drivers/speed_choice_path_error.yaml\'s '
-                        'defaults)')
+                        'steering-weight schedules), e.g. params/drivers/'
+                        'speed_choice_path_error.yaml; default: the path-error defaults '
+                        "with no schedule (the driver's own weights at every speed)")
     p.add_argument('--vehicle', metavar='YAML', default=None,
                    help='with --path-error-driver: the vehicle (default: Table A.6.2)')
     p.add_argument('--json', action='store_true', help='one JSON object')

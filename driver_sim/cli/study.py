@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """``driver-sim study``: the chapter-5 programme with virtual subjects, end to end
-(`offline.study`: drive the Table 5.1 sessions, identify with the delay study, report)."""
+(`driver_sim.study`: drive the Table 5.1 sessions, identify with the delay study, report)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ __all__ = ['add_arguments', 'run']
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``driver-sim study``."""
-    from driver_sim.offline.study import STUDY_DELAYS_S, STUDY_MODELS
+    from driver_sim.study import STUDY_DELAYS_S, STUDY_MODELS
 
     p.add_argument('--out', default='study', help='bags, results.sqlite and report/ go here '
                    '(a re-run resumes)')
@@ -41,7 +41,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study and print the time of each step."""
-    from driver_sim.offline.study import run_study
+    from driver_sim.study import run_study
 
     models = [get_driver_model(m).name for m in args.models.split(',') if m.strip()]
     if not models:

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ['ParamMeta', 'param', 'param_meta']
+__all__ = ['ParamMeta', 'check_fields', 'param', 'param_meta']
 
 #: Key of the ParamMeta in ``dataclasses.Field.metadata``.
 _KEY = 'driver_sim.param'
@@ -95,3 +95,39 @@ def param_meta(f: dataclasses.Field[Any]) -> ParamMeta | None:
     """
     meta = f.metadata.get(_KEY)
     return meta if isinstance(meta, ParamMeta) else None
+
+
+def check_fields(obj: Any, prefix: str = '') -> None:
+    """Check every `param` field of the dataclass instance `obj` against its metadata.
+
+    The one place a dataclass's own ``__post_init__`` applies the ranges and choices its
+    fields declare, so the bounds a parameter file is checked against (`io.param_schema`)
+    and those the object enforces in code are the same numbers.
+
+    Parameters
+    ----------
+    obj : dataclass instance
+        Its fields with a ParamMeta are checked.
+    prefix : str, optional
+        Put before a field's name in the message (``'speed_choice.'``).
+
+    Raises
+    ------
+    ConfigError
+        Naming the field, its value and the range or choices.
+    """
+    from driver_sim.errors import ConfigError
+
+    for f in dataclasses.fields(obj):
+        meta = param_meta(f)
+        if meta is None:
+            continue
+        v = getattr(obj, f.name)
+        if meta.choices and v not in meta.choices:
+            raise ConfigError(f'unknown {prefix}{f.name} {v!r}; valid: '
+                              f'{", ".join(meta.choices)}')
+        if meta.range is not None and isinstance(v, (int, float)) and not isinstance(v, bool):
+            lo, hi = meta.range
+            if not (v == v and lo <= v <= hi):     # NaN fails too
+                raise ConfigError(f'{prefix}{f.name} must be in [{lo:g}, {hi:g}] '
+                                  f'{meta.unit}, got {v!r}')

@@ -49,7 +49,7 @@ from __future__ import annotations
 import json
 import math
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -58,7 +58,7 @@ import numpy.typing as npt
 
 from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.lqr_preview import DriverGains
-from driver_sim.core.param_meta import param
+from driver_sim.core.param_meta import check_fields, param
 from driver_sim.core.predicted_path_error import PathErrorPredictor
 from driver_sim.core.road import Road
 from driver_sim.core.speed_curves import VEHICLE_WIDTH_M, constant_radius_sections
@@ -76,6 +76,7 @@ __all__ = [
     'choose_speed',
     'cost_of_speed',
     'curve_extent',
+    'curve_extents',
     'fit_choice_weights',
 ]
 
@@ -114,22 +115,13 @@ class PathErrorChoiceParams:
                                 'of experience', range=(0.001, 1e6))
     forgetting_factor: float = param(0.95, unit='-', doc='f: each new curve multiplies the '
                                      'weight of the older ones by f', range=(0.01, 1.0))
-    min_speed_mps: float = param(5.0, unit='m/s', doc='lowest speed considered',
-                                 range=(1.0, 100.0))
+    min_speed_mps: float = param(5.0, unit='m/s', doc='lowest speed considered (the '
+                                 'lowest steering design band is 5 m/s)', range=(5.0, 100.0))
     experience_file: str = param('', unit='', doc='JSON file the experience is read from '
                                  'at start and written to after every curve; empty: none')
 
     def __post_init__(self) -> None:
-        for name in ('w_path_error', 'w_lateral_accel', 'w_time'):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v >= 0.0):
-                raise ConfigError(f'speed_choice.{name} must be finite and >= 0, got {v!r}')
-        if self.strategy not in CHOICE_STRATEGIES:
-            raise ConfigError(f'unknown speed_choice.strategy {self.strategy!r}; valid: '
-                              f'{", ".join(CHOICE_STRATEGIES)}')
-        if self.prior not in EXPERIENCE_PRIORS:
-            raise ConfigError(f'unknown speed_choice.prior {self.prior!r}; valid: '
-                              f'{", ".join(EXPERIENCE_PRIORS)}')
+        check_fields(self, 'speed_choice.')      # the ranges and choices declared above
         if self.strategy == 'cost':
             if self.w_time == 0.0:
                 raise ConfigError('speed_choice.w_time (W3) is 0: nothing rewards speed, so '
@@ -139,16 +131,11 @@ class PathErrorChoiceParams:
                 raise ConfigError('speed_choice.w_path_error (W1) and w_lateral_accel (W2) '
                                   'are both 0: no curve costs anything, so the fastest speed '
                                   'always wins; give W1 or W2 > 0')
-        if not 0.0 < self.risk_percentile < 100.0:
-            raise ConfigError(f'speed_choice.risk_percentile must be in (0, 100), got '
-                              f'{self.risk_percentile!r}')
-        if not 0.0 < self.forgetting_factor <= 1.0:
-            raise ConfigError(f'speed_choice.forgetting_factor must be in (0, 1], got '
-                              f'{self.forgetting_factor!r}')
-        for name in ('prior_scale', 'prior_error_m', 'prior_curves', 'min_speed_mps'):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0.0):
-                raise ConfigError(f'speed_choice.{name} must be > 0, got {v!r}')
+
+    def prior_record(self) -> dict[str, Any]:
+        """What an experience was learnt against (kept in its file: `PathErrorExperience`)."""
+        return {'prior': self.prior, 'prior_scale': self.prior_scale,
+                'prior_error_m': self.prior_error_m, 'risk_percentile': self.risk_percentile}
 
 
 def _features(speed_mps: npt.ArrayLike, curvature_1pm: float) -> FloatArray:
@@ -171,15 +158,24 @@ class PathErrorExperience:
         The curves driven: mean speed, |kappa|, rho_lambda achieved, current weight.
     log_prior_ratio : list of float
         ``log(rho / rho_prior)`` of each curve (the regression's targets).
+    prior : dict
+        What the ratios are relative to (`PathErrorChoiceParams.prior_record`); a file
+        learnt against another prior is refused rather than misapplied.
     """
 
-    prior_curves: float = 10.0
-    forgetting_factor: float = 0.95
+    prior_curves: float
+    forgetting_factor: float
     speeds_mps: list[float] = field(default_factory=list)
     curvatures_1pm: list[float] = field(default_factory=list)
     errors_m: list[float] = field(default_factory=list)
     weights: list[float] = field(default_factory=list)
     log_prior_ratio: list[float] = field(default_factory=list)
+    prior: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def for_choice(cls, choice: PathErrorChoiceParams) -> PathErrorExperience:
+        """No experience yet, learning as `choice` says."""
+        return cls(choice.prior_curves, choice.forgetting_factor, prior=choice.prior_record())
 
     @property
     def curves(self) -> int:
@@ -211,27 +207,33 @@ class PathErrorExperience:
         self.log_prior_ratio.append(math.log(error_m / prior_error_m))
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready."""
-        return {'prior_curves': self.prior_curves, 'forgetting_factor': self.forgetting_factor,
-                'speeds_mps': self.speeds_mps, 'curvatures_1pm': self.curvatures_1pm,
-                'errors_m': self.errors_m, 'weights': self.weights,
-                'log_prior_ratio': self.log_prior_ratio}
+        """JSON-ready (prior_curves and forgetting_factor are the learning's settings, not
+        experience: a file keeps them for the record, `load` takes the driver's)."""
+        return {'prior': self.prior, 'prior_curves': self.prior_curves,
+                'forgetting_factor': self.forgetting_factor, 'speeds_mps': self.speeds_mps,
+                'curvatures_1pm': self.curvatures_1pm, 'errors_m': self.errors_m,
+                'weights': self.weights, 'log_prior_ratio': self.log_prior_ratio}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any], *, source: str = 'experience') -> PathErrorExperience:
         """The inverse of `to_dict`; ConfigError naming `source` on a malformed mapping."""
+        hint = 'delete it to start from the prior'
+        lists = ('speeds_mps', 'curvatures_1pm', 'errors_m', 'weights', 'log_prior_ratio')
         try:
+            columns = {k: [float(v) for v in d[k]] for k in lists}
             out = cls(float(d['prior_curves']), float(d['forgetting_factor']),
-                      *[[float(v) for v in d[k]] for k in ('speeds_mps', 'curvatures_1pm',
-                                                           'errors_m', 'weights',
-                                                           'log_prior_ratio')])
+                      prior=dict(d['prior']), **columns)
         except (KeyError, TypeError, ValueError) as exc:
-            raise ConfigError(f'{source}: not a path-error experience ({exc!r}); delete it '
-                              'to start from the prior') from None
-        if len({len(out.speeds_mps), len(out.curvatures_1pm), len(out.errors_m),
-                len(out.weights), len(out.log_prior_ratio)}) != 1:
-            raise ConfigError(f'{source}: the experience lists differ in length; delete it to '
-                              'start from the prior')
+            raise ConfigError(f'{source}: not a path-error experience ({exc!r}); '
+                              f'{hint}') from None
+        if len({len(getattr(out, k)) for k in lists}) != 1:
+            raise ConfigError(f'{source}: the experience lists differ in length; {hint}')
+        values = np.array([v for k in lists for v in getattr(out, k)])
+        if (not np.all(np.isfinite(values)) or min(out.speeds_mps, default=1.0) <= 0.0
+                or min(out.errors_m, default=1.0) <= 0.0
+                or not all(0.0 < w <= 1.0 for w in out.weights)):
+            raise ConfigError(f'{source}: the experience holds non-finite, non-positive or '
+                              f'out-of-range values; {hint}')
         return out
 
     def save(self, path: str) -> None:
@@ -243,15 +245,44 @@ class PathErrorExperience:
         os.replace(tmp, path)
 
     @classmethod
-    def load(cls, path: str) -> PathErrorExperience:
-        """Read a file `save` wrote."""
+    def load(cls, path: str, choice: PathErrorChoiceParams | None = None) -> PathErrorExperience:
+        """Read a file `save` wrote; with `choice`, refuse one learnt against another prior
+        and learn on with `choice`'s prior_curves and forgetting_factor."""
         try:
             with open(path, encoding='utf-8') as f:
                 data = json.load(f)
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise ConfigError(f'cannot read the experience file {path}: {exc}; delete it to '
                               'start from the prior') from None
-        return cls.from_dict(data, source=path)
+        if not isinstance(data, Mapping):
+            raise ConfigError(f'{path}: not a path-error experience; delete it to start from '
+                              'the prior')
+        out = cls.from_dict(data, source=path)
+        if choice is not None:
+            want = choice.prior_record()
+            diff = sorted(k for k in want if out.prior.get(k) != want[k])
+            if diff:
+                was = ', '.join(f'{k} {out.prior.get(k)!r}' for k in diff)
+                now = ', '.join(f'{k} {want[k]!r}' for k in diff)
+                raise ConfigError(f'{path} was learnt against another prior ({was}; this '
+                                  f'driver: {now}); give speed_choice.experience_file a new '
+                                  'file, or delete this one')
+            out.prior_curves, out.forgetting_factor = choice.prior_curves, choice.forgetting_factor
+        return out
+
+    @classmethod
+    def open_file(cls, path: str, choice: PathErrorChoiceParams) -> PathErrorExperience:
+        """The experience of `path` (new if absent), written back at once: a file that
+        cannot be written fails here, at start-up, naming the key, not after a curve."""
+        import os
+        exp = cls.load(path, choice) if os.path.exists(path) else cls.for_choice(choice)
+        try:
+            exp.save(path)
+        except OSError as exc:
+            raise ConfigError(f'speed_choice.experience_file {path!r} cannot be written: '
+                              f'{exc.strerror or exc}; give a file in a writable directory, '
+                              "or '' for none") from None
+        return exp
 
 
 @dataclass(frozen=True, slots=True)
@@ -351,6 +382,39 @@ def cost_of_speed(speeds_mps: FloatArray, predicted_error_m: FloatArray, curvatu
     return np.asarray(np.where(np.isfinite(J), J, np.inf))
 
 
+def curve_extents(road: Road, sections: Sequence[Mapping[str, float]]
+                  ) -> list[tuple[float, float]]:
+    """`curve_extent` of each section, consecutive arcs of one direction (a compound
+    curve) split where the first arc ends, so each keeps its own speed."""
+    out = [curve_extent(road, sec) for sec in sections]
+    for i in range(len(out) - 1):
+        if out[i][1] > out[i + 1][0]:      # overlapping: the same run of curvature
+            cut = float(sections[i]['s_end_m'])
+            out[i] = (out[i][0], cut)
+            out[i + 1] = (cut, out[i + 1][1])
+    return out
+
+
+#: Curvature below this counts as straight when checking a road's curves are all arcs [1/m].
+STRAIGHT_CURVATURE_1PM = 1e-4
+
+
+def _check_curves_covered(road: Road, extents: Sequence[tuple[float, float]]) -> None:
+    """Refuse a road with curvature outside every curve the driver can assess."""
+    k = np.abs(road.curvature_1pm)
+    mid = 0.5 * (road.s_m[:-1] + road.s_m[1:])
+    inside = np.zeros(k.size, dtype=bool)
+    for a, b in extents:
+        inside |= (mid >= a) & (mid <= b)
+    loose = (k > STRAIGHT_CURVATURE_1PM) & ~inside
+    if np.any(loose):
+        i = int(np.argmax(np.where(loose, k, 0.0)))
+        raise ConfigError(f'the path-error speed choice assesses curves of constant radius '
+                          f'(at least 20 m of arc, e.g. kind chapter2 or curve_180), but this '
+                          f'road curves at S = {mid[i]:.0f} m (R = {1.0 / k[i]:.0f} m) outside '
+                          'any; use speed_choice.model regression on such a road')
+
+
 def curve_extent(road: Road, section: Mapping[str, float]) -> tuple[float, float]:
     """The whole curve around a constant-radius section: the run of road segments whose
     curvature has the section's sign (the transitions of section 2.1.7 included) [m]."""
@@ -406,10 +470,10 @@ class PathErrorSpeedChooser:
         if self.speeds_mps.size == 0:
             raise ConfigError(f'no stable speed at or above speed_choice.min_speed_mps = '
                               f'{choice.min_speed_mps} m/s; lower it, or the weights or delay')
-        self.experience = experience or PathErrorExperience(choice.prior_curves,
-                                                            choice.forgetting_factor)
+        self.experience = experience or PathErrorExperience.for_choice(choice)
         self.sections = constant_radius_sections(road)
-        self.extents = [curve_extent(road, sec) for sec in self.sections]
+        self.extents = curve_extents(road, self.sections)
+        _check_curves_covered(road, self.extents)
         for sec in self.sections:
             if sec['width_m'] <= vehicle_width_m:
                 raise ConfigError(f'the curve at S = {sec["s_start_m"]:.0f} m has a '
@@ -426,8 +490,8 @@ class PathErrorSpeedChooser:
         """The analytic prediction of the driver as it steers on a lane of `width_m`."""
         w = float(width_m)
         if w not in self._predictors:
-            self._predictors[w] = PathErrorPredictor(
-                self._params, vehicle=self._vehicle,
+            self._predictors[w] = PathErrorPredictor(   # held: as the free-speed driver
+                self._params, vehicle=self._vehicle, nms_coupling='held',
                 gains_for=lambda u: self._gains_for(u, w))
         return self._predictors[w]
 
@@ -517,7 +581,12 @@ class PathErrorSpeedChooser:
                  if u > 0.0 else math.nan)
         self.experience.learn(u, k, err, prior)
         if self.choice.experience_file:
-            self.experience.save(self.choice.experience_file)
+            try:
+                self.experience.save(self.choice.experience_file)
+            except OSError as exc:   # checked writable at start; never stop a trial for it
+                warnings.warn(f'could not save the experience to '
+                              f'{self.choice.experience_file}: {exc}', DriverSimWarning,
+                              stacklevel=2)
 
 
 @dataclass(frozen=True, slots=True)

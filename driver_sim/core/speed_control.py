@@ -36,7 +36,6 @@ has a spectral radius below ``1 - stability_margin``, and reports it.
 from __future__ import annotations
 
 import math
-import os
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -161,10 +160,12 @@ class SpeedChoiceParams:
         object.__setattr__(self, 'weight_schedule', tuple(sorted(rows)))
         wrows = tuple(tuple(float(v) for v in row) for row in self.width_schedule)
         if any(len(r) != 3 or not all(np.isfinite(r)) or min(r) <= 0.0 for r in wrows):
-            raise ConfigError(f'width_schedule rows must be (width_m, q_y_factor, '
-                              f'q_theta_factor), all > 0, got {self.width_schedule!r}')
+            raise ConfigError(f'speed_choice.weight_widths_m, weight_width_q_y_factor and '
+                              f'weight_width_q_theta_factor must all be > 0, got rows '
+                              f'{self.width_schedule!r}')
         if len({r[0] for r in wrows}) != len(wrows):
-            raise ConfigError(f'width_schedule has a width twice: {self.width_schedule!r}')
+            raise ConfigError(f'speed_choice.weight_widths_m has a width twice: '
+                              f'{[r[0] for r in wrows]!r}')
         object.__setattr__(self, 'width_schedule', tuple(sorted(wrows)))
         missing = sorted(set(TABLE_2_1) - set(self.coefficients))
         if missing:
@@ -380,13 +381,13 @@ class FreeSpeedDriver:
                                                                self.stable_speed_mps))
         self.chooser: PathErrorSpeedChooser | None = None
         if speed_choice.model == 'path_error':
-            if experience is None and speed_choice.path_error.experience_file:
-                path = speed_choice.path_error.experience_file
-                if os.path.exists(path):
-                    experience = PathErrorExperience.load(path)
+            pe = speed_choice.path_error
+            if experience is None and pe.experience_file:
+                experience = PathErrorExperience.open_file(pe.experience_file, pe)
             self.chooser = PathErrorSpeedChooser(
-                params, speed_choice.path_error, road, vehicle, gains_for=self._design,
-                speeds_mps=self._bands(self._capped.max_speed_mps), experience=experience)
+                params, pe, road, vehicle, gains_for=self._design,
+                speeds_mps=self._bands(self._capped.max_speed_mps), experience=experience,
+                vehicle_width_m=vehicle.vehicle_width_m)
             self._grid = profile_grid(road)
             self.profile = self._path_error_profile()
         else:
@@ -421,7 +422,8 @@ class FreeSpeedDriver:
         ws = self.speed_choice.width_schedule
         if not ws or width_m is None:
             return 1.0, 1.0
-        return scheduled_weights(width_m, ws)   # log-linear in width, as in speed
+        w = min(max(float(width_m), ws[0][0]), ws[-1][0])   # held beyond the end rows
+        return scheduled_weights(w, ws)   # log-linear in width between them
 
     def _design(self, u_d: float, width_m: float | None = None) -> DriverGains:
         key = (u_d, *self.width_factors(width_m))

@@ -79,6 +79,9 @@ def test_variable_risk_takes_the_fastest_speed_inside_the_lane():
     ({'strategy': 'greedy'}, 'strategy'),
     ({'prior': 'psychic'}, 'prior'),
     ({'forgetting_factor': 0.0}, 'forgetting_factor'),
+    ({'risk_percentile': 99.95}, r'risk_percentile must be in \[1, 99.9\]'),
+    ({'min_speed_mps': 1.0}, 'min_speed_mps'),
+    ({'prior_curves': float('nan')}, 'prior_curves'),
 ])
 def test_weights_that_make_every_speed_equally_good_are_refused(kw, names):
     with pytest.raises(ConfigError, match=names):
@@ -115,18 +118,33 @@ def test_experience_learns_a_surface_half_the_prior_and_forgets():
 
 
 def test_experience_survives_a_file_and_a_bad_file_is_named(tmp_path):
-    exp = PathErrorExperience()
+    choice = PathErrorChoiceParams()
+    exp = PathErrorExperience.for_choice(choice)
     exp.learn(30.0, 0.01, 0.3, 0.4)
     path = tmp_path / 'exp.json'
     exp.save(str(path))
     assert PathErrorExperience.load(str(path)) == exp
     assert not (tmp_path / 'exp.json.tmp').exists()
-    path.write_text(json.dumps({'prior_curves': 1.0}))
-    with pytest.raises(ConfigError, match=f'{path}: not a path-error experience'):
-        PathErrorExperience.load(str(path))
+    # the driver's learning settings win over the file's; another prior is refused
+    slow = replace(choice, prior_curves=3.0, forgetting_factor=0.5)
+    again = PathErrorExperience.load(str(path), slow)
+    assert (again.prior_curves, again.forgetting_factor, again.curves) == (3.0, 0.5, 1)
+    with pytest.raises(ConfigError, match=r'learnt against another prior \(prior_scale 1.0'):
+        PathErrorExperience.load(str(path), replace(choice, prior_scale=2.0))
+    for bad in ({'prior_curves': 1.0}, {**exp.to_dict(), 'prior_curves': 'NaN',
+                                        'weights': [7.0]}, [1, 2]):
+        path.write_text(json.dumps(bad))
+        with pytest.raises(ConfigError, match=f'{path}: '):
+            PathErrorExperience.load(str(path))
     path.write_bytes(b'\x00\xff')
     with pytest.raises(ConfigError, match='cannot read the experience file'):
         PathErrorExperience.load(str(path))
+    # a file that cannot be written fails at start-up, naming the key
+    (tmp_path / 'afile').write_text('')
+    with pytest.raises(ConfigError, match='speed_choice.experience_file .* cannot be written'):
+        PathErrorExperience.open_file(str(tmp_path / 'afile' / 'exp.json'), choice)
+    fresh = PathErrorExperience.open_file(str(tmp_path / 'new.json'), choice)
+    assert fresh.curves == 0 and (tmp_path / 'new.json').exists()
 
 
 # -- the driver (section 2.3 driven) --------------------------------------------------------
@@ -145,7 +163,7 @@ def test_a_pessimistic_driver_speeds_up_as_it_learns_its_error_and_never_leaves_
     road = _three_curves()
     params = _typical()
     pess = _choice(prior_scale=2.0, prior_curves=2.0, forgetting_factor=0.9)
-    exp = PathErrorExperience(2.0, 0.9)
+    exp = PathErrorExperience.for_choice(pess.path_error)
     drives = []
     for k in range(3):
         run = simulate_free_speed(road, params, pess, rng=np.random.default_rng(k),
@@ -220,7 +238,8 @@ def test_section_5_5_width_schedule_sets_the_steering_weights_per_lane():
     assert drv.chooser.prior_error_m([30.0], k, 4.2)[0] > base.prior_error_m([30.0], k, 4.2)[0]
     run = simulate_free_speed(road, _typical(), sched, rng=np.random.default_rng(0))
     assert np.all(np.isfinite(run.speed_mps)) and run.chosen_curve_speeds_mps.size == 2
-    with pytest.raises(ConfigError, match='width_schedule rows'):
+    assert drv.width_factors(12.0) == drv.width_factors(4.2)     # held beyond the rows
+    with pytest.raises(ConfigError, match='weight_widths_m, weight_width_q_y_factor'):
         replace(plain, width_schedule=((3.0, -1.0, 1.0),))
 
 
@@ -236,3 +255,35 @@ def test_an_uninformed_prior_expects_the_same_error_everywhere_until_it_learns()
         assert choice.speed_mps == pytest.approx(min(best, ch.speeds_mps[-1]), abs=0.1)
     ch.experience.learn(30.0, 1 / 66, error_m=0.8, prior_error_m=0.4)
     assert ch.predicted_error_m([30.0], 1 / 66, 3.2)[0] > 0.4
+
+
+def test_a_compound_curve_keeps_each_arcs_speed():
+    """Two arcs of one direction back to back (a tight one, then a wide one): each is
+    driven at its own chosen speed, not the later one's."""
+    from driver_sim.core.road import Road
+
+    s = np.array([0.0, 300.0, 400.0, 700.0, 1000.0])
+    k = np.array([0.0, 1 / 66.0, 1 / 262.0, 0.0])
+    psi = np.concatenate([[0.0], np.cumsum(k * np.diff(s))])
+    road = Road(s, psi, np.full(s.size, 3.2))
+    run = simulate_free_speed(road, _typical(), _choice(), rng=np.random.default_rng(0))
+    chosen = run.chosen_curve_speeds_mps
+    assert chosen.size == 2 and chosen[1] > chosen[0] + 5.0
+    curves = curve_observations(road, run.s_m, run.speed_mps, run.lateral_error_m)
+    np.testing.assert_allclose([c.mean_speed_mps for c in curves], chosen, atol=1.5)
+
+
+def test_a_road_whose_curves_are_no_arcs_is_refused_and_the_vehicle_width_is_used():
+    from driver_sim.core.road_generators import random_road
+    from driver_sim.core.vehicle_model import DEFAULT_VEHICLE
+
+    with pytest.raises(ConfigError, match='use speed_choice.model regression'):
+        FreeSpeedDriver(_typical(), _choice(), random_road(1500.0,
+                                                          rng=np.random.default_rng(3)))
+    road = curve_180(94.0, 2.4, straight_in_m=200.0, straight_out_m=200.0)
+    wide = replace(DEFAULT_VEHICLE, vehicle_width_m=2.5)
+    with pytest.raises(ConfigError, match='no wider than the 2.5 m vehicle'):
+        FreeSpeedDriver(_typical(), _choice(), road, wide)
+    narrow = replace(DEFAULT_VEHICLE, vehicle_width_m=1.6)
+    assert FreeSpeedDriver(_typical(), _choice(), road, narrow).chooser.choices[0] \
+        .tolerance_m == pytest.approx(0.4)

@@ -76,7 +76,7 @@ def test_the_graph_learns_across_trials_as_the_core_does_to_the_bit(learning_run
                                    source='sc')
     assert sc is not None and sc.model == 'path_error' and sc.path_error.prior_scale == 2.0
     vehicle = vehicle_from_mapping(params_for(PARAMS / 'vehicle.yaml'), source='vehicle')
-    exp = PathErrorExperience(sc.path_error.prior_curves, sc.path_error.forgetting_factor)
+    exp = PathErrorExperience.for_choice(sc.path_error)
     chosen = []
     for k, outcome in enumerate(outcomes):
         data = load_trial(outcome.bag_path)
@@ -94,4 +94,4 @@ def test_the_graph_learns_across_trials_as_the_core_does_to_the_bit(learning_run
     # the pessimist learnt that its error is smaller than it feared, and went faster
     assert chosen[1] > chosen[0]
     saved = json.loads((tmp / 'exp.json').read_text())
-    assert saved == exp.to_dict()
+    assert saved == json.loads(json.dumps(exp.to_dict()))

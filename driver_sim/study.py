@@ -1,6 +1,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """The chapter-5 programme with virtual subjects, end to end: drive, identify, report.
 
+A room of its own (README, "Architecture"): it composes the experiment runner (for the
+graph route, which needs ROS and is imported only then) with the offline identification
+and report, which need none.
+
 Thesis chapter 5: five subjects drove the ten sessions of Table 5.1 (subject k the sessions
 k and k + 5, a 2.5 m and a 3.5 m lane, 15 fixed-speed tracks of 4 km each), and every
 track was identified with each model at six delays (the delay study of section 5.2: 6 x 7
@@ -66,7 +70,11 @@ def _drive_track(job: tuple[str, str, int, str, str, int]) -> str:
     """One fixed-speed track offline, into a bag (a process-pool task)."""
     from driver_sim.core.closed_loop import simulate_closed_loop
     from driver_sim.experiment.session import load_session
-    from driver_sim.io.params_file import params_for, virtual_driver_from_mapping
+    from driver_sim.io.params_file import (
+        params_for,
+        vehicle_from_mapping,
+        virtual_driver_from_mapping,
+    )
     from driver_sim.io.road_spec import build_road
     from driver_sim.io.simulation_file import write_simulation_bag
 
@@ -75,8 +83,7 @@ def _drive_track(job: tuple[str, str, int, str, str, int]) -> str:
     session = load_session(session_file)
     trial = session.trials[index]
     vdp = virtual_driver_from_mapping(params_for(driver_file), source=driver_file)[0]
-    from driver_sim.cli.common import load_vehicle
-    vehicle = load_vehicle(vehicle_file)
+    vehicle = vehicle_from_mapping(params_for(vehicle_file), source=vehicle_file)
     road = build_road(trial.road)
     u = trial.speed_mps
     duration = (road.length_m - u * (vdp.driver.preview_time_s + 1.0)) / u

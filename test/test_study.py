@@ -13,7 +13,7 @@ import pytest
 from driver_sim.cli import main
 from driver_sim.io.results_store import ResultsStore
 from driver_sim.io.trial_data import load_trial
-from driver_sim.offline.study import run_study, subject_driver
+from driver_sim.study import run_study, subject_driver
 
 
 @pytest.fixture(scope='module')
