@@ -108,6 +108,25 @@ class NodeProcess:
         return '\n'.join(text[-lines:])
 
 
+def _tree_cpu_s(pid: int) -> float | None:
+    """User + system CPU seconds of `pid` and its live descendants (None if gone)."""
+    tick = os.sysconf('SC_CLK_TCK')
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+    total = (int(fields[11]) + int(fields[12])) / tick
+    children: set[str] = set()
+    for task in Path(f'/proc/{pid}/task').glob('*'):    # children of any of its threads
+        try:
+            children.update((task / 'children').read_text().split())
+        except OSError:
+            continue
+    for child in sorted(children):
+        total += _tree_cpu_s(int(child)) or 0.0
+    return total
+
+
 @dataclass
 class ProcessGroup:
     """The nodes of one run; `stop` leaves none behind."""
@@ -136,15 +155,13 @@ class ProcessGroup:
                 raise NodeCrashedError(f'node {n.name} exited with code {code}:\n{n.tail()}')
 
     def cpu_seconds(self) -> dict[str, float]:
-        """CPU time (user + system) each running node has used so far (Linux /proc)."""
-        tick = os.sysconf('SC_CLK_TCK')
+        """CPU time (user + system) each running node has used so far, its live child
+        processes included (the online identifier's fit worker) (Linux /proc)."""
         out = {}
         for n in self.nodes:
-            try:
-                fields = Path(f'/proc/{n.popen.pid}/stat').read_text().rsplit(')', 1)[1].split()
-            except OSError:
-                continue
-            out[n.name] = (int(fields[11]) + int(fields[12])) / tick
+            total = _tree_cpu_s(n.popen.pid)
+            if total is not None:
+                out[n.name] = total
         return out
 
     def stop(self, *, timeout_s: float = 8.0) -> dict[str, int | None]:

@@ -1,0 +1,108 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The online identifier's cost in a real-time trial, beside the 500 Hz loop with and
+without it (issue 13, item 4); prints ONE JSON line.
+
+Usage::
+
+    PYTHONPATH=. .venv/bin/python bench/online_realtime.py [--length-m 2400]
+
+The same real-time session (the typical virtual driver, one random Table 5.1-style track
+at 20 m/s, 10 s warm-up) is run twice through the graph, without and then with
+``online_identification: {}`` (G_I, tau' = 0.2 s, [2/2], every 10 s). For each run:
+
+* CPU seconds of every node over the run (`ProcessGroup.cpu_seconds`: the identifier's fit
+  worker included) and each node's share of the trial's wall time;
+* the loop as recorded: the vehicle states' arrival times at the recorder (the bag's log
+  times, 500 Hz in real time): the fraction of periods within 0.5 ms of 2 ms, the p99
+  period error and the gaps of 20 ms or more (the torque watchdogs' limit);
+* with the identifier: the estimates published, the compute time per update (median,
+  max) and how many updates were merged.
+
+The machine may be shared: the load average is printed with the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import textwrap
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from driver_sim.experiment.runner import ExperimentRunner
+from driver_sim.experiment.session import load_session
+from driver_sim.io.bag import iter_raw
+from driver_sim.online.identifier import load_estimates
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _session(tmp: Path, length_m: float, online: bool) -> Path:
+    path = tmp / f'rt_{"online" if online else "plain"}.yaml'
+    path.write_text(textwrap.dedent(f"""\
+        session: online_realtime_{'with' if online else 'without'}
+        steering: virtual
+        clock_mode: realtime
+        driver: {REPO / 'params/drivers/typical.yaml'}
+        vehicle: {REPO / 'params/vehicle.yaml'}
+        warmup_s: 10.0
+        trials:
+          - {{track: 1, speed_mps: 20.0, width_m: 2.5,
+              road: {{kind: random, seed: 11, length_m: {length_m}}}}}
+        """) + ('online_identification: {}\n' if online else ''))
+    return path
+
+
+def _loop(bag: Path) -> dict[str, Any]:
+    t = np.array([ns for topic, _, ns, _ in iter_raw(bag) if topic == 'vehicle_state']) * 1e-9
+    dt = np.diff(t)
+    err = np.abs(dt - 0.002)
+    return {'states': int(t.size),
+            'within_0p5ms': round(float(np.mean(err < 0.5e-3)), 4),
+            'p99_period_error_ms': round(float(np.percentile(err, 99)) * 1e3, 3),
+            'gaps_20ms_or_more': int(np.sum(dt >= 0.020)),
+            'largest_gap_ms': round(float(dt.max()) * 1e3, 1)}
+
+
+def _run(tmp: Path, length_m: float, online: bool) -> dict[str, Any]:
+    session = load_session(_session(tmp, length_m, online))
+    runner = ExperimentRunner(session, tmp / ('online' if online else 'plain'))
+    (outcome,) = runner.run()
+    wall = outcome.wall_time_s
+    cpu = {k: round(v, 1) for k, v in runner.cpu_seconds.items()}
+    out: dict[str, Any] = {'trial_wall_s': round(wall, 1), 'cpu_s': cpu,
+                           'cpu_share': {k: round(v / wall, 3) for k, v in cpu.items()},
+                           'loop_at_recorder': _loop(outcome.bag_path)}
+    if online:
+        est = load_estimates(outcome.bag_path)
+        compute = np.array([e.compute_s for e in est])
+        out['estimates'] = len(est)
+        out['update_compute_s'] = {'median': round(float(np.median(compute)), 3),
+                                   'max': round(float(compute.max()), 3)}
+        out['merged_updates'] = int(max((e.merged_updates for e in est), default=0))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--length-m', type=float, default=2400.0,
+                    help='track length (2400 m: 120 s at 20 m/s)')
+    args = ap.parse_args()
+    load = [round(os.getloadavg()[0], 2)]
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        without = _run(tmp, args.length_m, online=False)
+        load.append(round(os.getloadavg()[0], 2))
+        with_id = _run(tmp, args.length_m, online=True)
+    load.append(round(os.getloadavg()[0], 2))
+    print(json.dumps({'bench': 'online_realtime', 'length_m': args.length_m,
+                      'without_identifier': without, 'with_identifier': with_id,
+                      'load_avg_1min': load}))
+
+
+if __name__ == '__main__':
+    main()
