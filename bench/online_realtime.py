@@ -12,9 +12,8 @@ at 20 m/s, 10 s warm-up) is run twice through the graph, without and then with
 
 * CPU seconds of every node over the run (`ProcessGroup.cpu_seconds`: the identifier's fit
   worker included) and each node's share of the trial's wall time;
-* the loop as recorded: the vehicle states' arrival times at the recorder (the bag's log
-  times, 500 Hz in real time): the fraction of periods within 0.5 ms of 2 ms, the p99
-  period error and the gaps of 20 ms or more (the torque watchdogs' limit);
+* the vehicle loop's own account (its last ``/diagnostics`` in the bag): 500 Hz ticks,
+  overruns (steps integrated late and caught up) and stale ticks;
 * with the identifier: the estimates published, the compute time per update (median,
   max) and how many updates were merged.
 
@@ -35,7 +34,7 @@ import numpy as np
 
 from driver_sim.experiment.runner import ExperimentRunner
 from driver_sim.experiment.session import load_session
-from driver_sim.io.bag import iter_raw
+from driver_sim.io.bag import iter_raw, typestore
 from driver_sim.online.identifier import load_estimates
 
 REPO = Path(__file__).resolve().parents[1]
@@ -58,14 +57,21 @@ def _session(tmp: Path, length_m: float, online: bool) -> Path:
 
 
 def _loop(bag: Path) -> dict[str, Any]:
-    t = np.array([ns for topic, _, ns, _ in iter_raw(bag) if topic == 'vehicle_state']) * 1e-9
-    dt = np.diff(t)
-    err = np.abs(dt - 0.002)
-    return {'states': int(t.size),
-            'within_0p5ms': round(float(np.mean(err < 0.5e-3)), 4),
-            'p99_period_error_ms': round(float(np.percentile(err, 99)) * 1e3, 3),
-            'gaps_20ms_or_more': int(np.sum(dt >= 0.020)),
-            'largest_gap_ms': round(float(dt.max()) * 1e3, 1)}
+    """The vehicle loop's own account, its last ``/diagnostics`` in the bag: ticks, overruns
+    (steps integrated late, caught up after a hiccup) and stale ticks (a steer older than
+    its watchdog allows)."""
+    store = typestore()
+    last: dict[str, str] = {}
+    for topic, msgtype, _, raw in iter_raw(bag):
+        if topic == '/diagnostics':
+            for status in store.deserialize_cdr(raw, msgtype).status:
+                if status.name == 'vehicle_dynamics':
+                    last = {kv.key: kv.value for kv in status.values}
+    ticks = int(last.get('ticks', 0))
+    over = int(last.get('overruns', 0))
+    return {'ticks': ticks, 'overruns': over,
+            'overrun_fraction': round(over / ticks, 5) if ticks else None,
+            'stale_ticks': int(last.get('stale_ticks', 0))}
 
 
 def _run(tmp: Path, length_m: float, online: bool) -> dict[str, Any]:
@@ -76,7 +82,7 @@ def _run(tmp: Path, length_m: float, online: bool) -> dict[str, Any]:
     cpu = {k: round(v, 1) for k, v in runner.cpu_seconds.items()}
     out: dict[str, Any] = {'trial_wall_s': round(wall, 1), 'cpu_s': cpu,
                            'cpu_share': {k: round(v / wall, 3) for k, v in cpu.items()},
-                           'loop_at_recorder': _loop(outcome.bag_path)}
+                           'vehicle_loop': _loop(outcome.bag_path)}
     if online:
         est = load_estimates(outcome.bag_path)
         compute = np.array([e.compute_s for e in est])
