@@ -117,8 +117,20 @@ def noise_filter(params: NoiseParams, sample_period_s: float,
 
 
 def filter_h2_norm(b: FloatArray, a: FloatArray) -> float:
-    """RMS of the filter ``b / a`` output for unit-variance white input (its H2 norm);
-    the white sequence is scaled by ``Xi(eta) / filter_h2_norm`` for an expected RMS."""
+    """RMS of the filter ``b / a`` output for unit-variance white input (its H2 norm).
+
+    The white sequence is scaled by ``Xi(eta) / filter_h2_norm`` for an expected RMS.
+
+    Parameters
+    ----------
+    b, a : ndarray
+        ``lfilter`` coefficients (`noise_filter`).
+
+    Returns
+    -------
+    float
+        The H2 norm, from 20000 samples of the impulse response.
+    """
     impulse = np.zeros(20000)
     impulse[0] = 1.0
     h = _signal().lfilter(b, a, impulse)

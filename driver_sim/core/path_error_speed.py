@@ -91,7 +91,37 @@ _U_SCALE_MPS, _K_SCALE_M = 20.0, 100.0
 
 @dataclass(frozen=True, slots=True)
 class PathErrorChoiceParams:
-    """How a path-error driver chooses its speed (module docstring)."""
+    """How a path-error driver chooses its speed (module docstring).
+
+    Parameters
+    ----------
+    strategy : {'cost', 'variable_risk'}
+        Minimise J, or the fastest speed whose predicted error fits the lane.
+    w_path_error, w_lateral_accel, w_time : float
+        W1 [-], W2 [s^2/m], W3 [m/s] of J.
+    risk_percentile : float
+        lambda of rho_lambda(|y_p0|) [%].
+    prior : {'analytic', 'uninformed'}
+        The experience's prior.
+    prior_scale : float
+        Analytic prior: the prediction times this.
+    prior_error_m : float
+        Uninformed prior: the error expected everywhere [m].
+    prior_curves : float
+        n_0, the prior's weight in curves of experience.
+    forgetting_factor : float
+        f, in (0, 1].
+    min_speed_mps : float
+        Lowest candidate speed [m/s].
+    experience_file : str
+        JSON file of the experience ('' for none).
+
+    Raises
+    ------
+    ConfigError
+        On a value outside its declared range or choices, or weights that make every
+        speed equally good.
+    """
 
     strategy: str = param('cost', unit='', doc='cost (minimise J) or variable_risk (fastest '
                           'speed whose predicted error fits the lane)',
@@ -373,7 +403,22 @@ def choose_speed(speeds_mps: FloatArray, predicted_error_m: FloatArray, curvatur
 
 def cost_of_speed(speeds_mps: FloatArray, predicted_error_m: FloatArray, curvature_1pm: float,
                   tolerance_m: float, choice: PathErrorChoiceParams) -> FloatArray:
-    """``J = W1 rho / tol + W2 U^2 |kappa| + W3 / U`` at each speed (inf where rho is)."""
+    """``J = W1 rho / tol + W2 U^2 |kappa| + W3 / U`` at each speed.
+
+    Parameters
+    ----------
+    speeds_mps, predicted_error_m : ndarray
+        U and rho_hat at each candidate.
+    curvature_1pm, tolerance_m : float
+        kappa and (W - W_v)/2.
+    choice : PathErrorChoiceParams
+        The weights.
+
+    Returns
+    -------
+    ndarray
+        J (inf where rho is not finite).
+    """
     u = np.asarray(speeds_mps, dtype=float)
     with np.errstate(invalid='ignore'):
         J = (choice.w_path_error * np.asarray(predicted_error_m) / tolerance_m
@@ -385,7 +430,20 @@ def cost_of_speed(speeds_mps: FloatArray, predicted_error_m: FloatArray, curvatu
 def curve_extents(road: Road, sections: Sequence[Mapping[str, float]]
                   ) -> list[tuple[float, float]]:
     """`curve_extent` of each section, consecutive arcs of one direction (a compound
-    curve) split where the first arc ends, so each keeps its own speed."""
+    curve) split where the first arc ends, so each keeps its own speed.
+
+    Parameters
+    ----------
+    road : Road
+        The road.
+    sections : sequence of dict
+        `speed_curves.constant_radius_sections` of it.
+
+    Returns
+    -------
+    list of (float, float)
+        ``(s_from_m, s_to_m)`` per section.
+    """
     out = [curve_extent(road, sec) for sec in sections]
     for i in range(len(out) - 1):
         if out[i][1] > out[i + 1][0]:      # overlapping: the same run of curvature
@@ -417,7 +475,20 @@ def _check_curves_covered(road: Road, extents: Sequence[tuple[float, float]]) ->
 
 def curve_extent(road: Road, section: Mapping[str, float]) -> tuple[float, float]:
     """The whole curve around a constant-radius section: the run of road segments whose
-    curvature has the section's sign (the transitions of section 2.1.7 included) [m]."""
+    curvature has the section's sign (the transitions of section 2.1.7 included).
+
+    Parameters
+    ----------
+    road : Road
+        The road.
+    section : dict
+        One of its `speed_curves.constant_radius_sections`.
+
+    Returns
+    -------
+    tuple of float
+        ``(s_from_m, s_to_m)`` [m].
+    """
     k = road.curvature_1pm
     sign = np.sign(section['direction'])
     i = int(np.searchsorted(road.s_m, section['s_start_m'], side='right')) - 1

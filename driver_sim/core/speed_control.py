@@ -349,6 +349,9 @@ class FreeSpeedDriver:
         Steering-noise source (needed when the noise RMS is > 0 and no `noise_source`).
     noise_source : callable, optional
         Returns the next eta sample.
+    experience : PathErrorExperience, optional
+        ``speed_choice.model == 'path_error'``: the experience so far (learnt in place);
+        default: read from ``experience_file`` if set, else a new one.
 
     Notes
     -----
