@@ -29,6 +29,8 @@ _NOT_HERE = {
     'pilot_desk.yaml': 'drives a window with the mouse: needs a screen and a person',
     'driver-sim watch': 'attaches to a running session until Ctrl-C (run beside one in '
                         'test/nodes/test_online_identification.py)',
+    'driver-sim study --out study': 'the whole chapter-5 programme, about 30 min (README); '
+                                     'the quick study line after it runs every step',
 }
 #: (pattern, replacement) making a command shorter, never different in kind.
 _SHORTER = [
@@ -36,6 +38,8 @@ _SHORTER = [
     (r'(driver-sim validate .*)--trials 50', r'\1--trials 2'),
     (r'(experiment run params/experiments/chapter2_speed_choice_virtual\.yaml)',
      r'\1 --max-duration-s 200'),      # 200 s of the 24 km course: its first curves
+    (r'(experiment run params/experiments/chapter2_path_error\S*\.yaml)',
+     r'\1 --max-duration-s 200'),
     (r'--duration-s 3000', '--duration-s 400'),
     (r'--start-s 20 --end-s 30', '--start-s 20 --end-s 20.5'),
     (r'(driver-sim replay \S+ --out drive\.mp4 --overlay)', r'\1 --start-s 20 --end-s 20.5'),
