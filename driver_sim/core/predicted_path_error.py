@@ -43,8 +43,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from scipy.linalg import solve_discrete_lyapunov
-from scipy.special import ndtr
 
 from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.lqr_preview import DriverGains, driver_gains
@@ -120,6 +118,8 @@ def mixture_percentile(means_m: npt.ArrayLike, std_m: npt.ArrayLike,
     ndarray
         The percentile of |y| [m], shape ``means_m.shape[:-1]``.
     """
+    ndtr = importlib.import_module('scipy.special').ndtr   # on first use: the virtual
+    # driver node imports this module, and scipy.special takes ~0.7 s to load
     lam = _check_percentile(percentile) / 100.0
     mu = np.abs(np.asarray(means_m, dtype=float))
     sd = np.broadcast_to(np.asarray(std_m, dtype=float), mu.shape[:-1]).copy()
@@ -322,7 +322,8 @@ class PathErrorPredictor:
             G[n:] = Bn[:, 0]
         G[:n] = sys.b_noise * float(Dn[0, 0])
         G *= self._noise_gain
-        P = solve_discrete_lyapunov(F, np.outer(G, G))
+        lyapunov = importlib.import_module('scipy.linalg').solve_discrete_lyapunov
+        P = lyapunov(F, np.outer(G, G))
         return float(np.sqrt(max(P[sys.i_y, sys.i_y], 0.0)))
 
     def steady_state(self, speed_mps: float, curvature_1pm: float) -> PathErrorPrediction:
