@@ -19,6 +19,7 @@ __all__ = [
     'NoiseParams',
     'driver_noise',
     'filter_h2_norm',
+    'white_noise_scale',
     'noise_filter',
     'noise_filter_m_continuous',
 ]
@@ -172,7 +173,26 @@ def driver_noise(n_samples: int, params: NoiseParams, sample_period_s: float,
     if scale == 'sample':
         rms = float(np.sqrt(np.mean(eta * eta)))
         return np.asarray(eta * (params.rms_rad / rms))
-    return np.asarray(eta * (params.rms_rad / filter_h2_norm(b, a)))
+    return np.asarray(eta * white_noise_scale(params, b, a))
+
+
+def white_noise_scale(params: NoiseParams, b: FloatArray, a: FloatArray) -> float:
+    """g in ``eta = g H(q) e``: what unit-variance white e is scaled by for an *expected*
+    RMS of Xi(eta) after the filter ``b / a`` (0 without noise).
+
+    Parameters
+    ----------
+    params : NoiseParams
+        Its ``rms_rad`` is Xi(eta).
+    b, a : ndarray
+        `noise_filter` of it.
+
+    Returns
+    -------
+    float
+        ``rms_rad / filter_h2_norm(b, a)``, or 0.
+    """
+    return 0.0 if params.rms_rad == 0.0 else params.rms_rad / filter_h2_norm(b, a)
 
 
 class NoiseGenerator:
@@ -191,8 +211,7 @@ class NoiseGenerator:
     def __init__(self, params: NoiseParams, sample_period_s: float,
                  rng: np.random.Generator) -> None:
         self._b, self._a = noise_filter(params, sample_period_s)
-        self._gain = (0.0 if params.rms_rad == 0.0
-                      else params.rms_rad / filter_h2_norm(self._b, self._a))
+        self._gain = white_noise_scale(params, self._b, self._a)
         self._rng = rng
         self._zi = np.zeros(max(len(self._a), len(self._b)) - 1)
         self._lfilter = _signal().lfilter

@@ -572,10 +572,8 @@ class PathErrorSpeedChooser:
         u = np.atleast_1d(np.asarray(speed_mps, dtype=float))
         if self.choice.prior == 'uninformed':
             return np.full(u.size, self.choice.prior_error_m)
-        pred = self.predictor(width_m)
-        return self.choice.prior_scale * np.array([
-            pred.steady_state(float(v), curvature_1pm).percentile_m(
-                self.choice.risk_percentile) for v in u])
+        return self.choice.prior_scale * self.predictor(width_m).percentile_grid(
+            u, curvature_1pm, self.choice.risk_percentile)
 
     def predicted_error_m(self, speed_mps: npt.ArrayLike, curvature_1pm: float,
                           width_m: float) -> FloatArray:

@@ -46,7 +46,7 @@ import numpy.typing as npt
 
 from driver_sim.core.lqr_driver import VirtualDriverParams
 from driver_sim.core.lqr_preview import DriverGains, driver_gains
-from driver_sim.core.noise import filter_h2_norm, noise_filter
+from driver_sim.core.noise import noise_filter, white_noise_scale
 from driver_sim.core.road import Road
 from driver_sim.core.stability import ClosedLoopSystem, closed_loop_system
 from driver_sim.core.vehicle_model import DEFAULT_VEHICLE, VehicleParams
@@ -280,8 +280,7 @@ class PathErrorPredictor:
         tf2ss = importlib.import_module('scipy.signal').tf2ss   # slow import: on first use
         self._noise_ss = tuple(np.atleast_2d(np.asarray(m, dtype=float))
                                for m in tf2ss(bb, aa))
-        self._noise_gain = (params.noise.rms_rad / filter_h2_norm(b, a)
-                            if params.noise.rms_rad > 0.0 else 0.0)
+        self._noise_gain = white_noise_scale(params.noise, b, a)
 
     def loop(self, speed_mps: float) -> ClosedLoopSystem:
         """The linearised loop at `speed_mps` (cached)."""

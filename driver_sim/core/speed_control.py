@@ -151,22 +151,17 @@ class SpeedChoiceParams:
         if self.model not in SPEED_CHOICE_MODELS:
             raise ConfigError(f'unknown speed_choice.model {self.model!r}; valid: '
                               f'{", ".join(SPEED_CHOICE_MODELS)}')
-        rows = tuple(tuple(float(v) for v in row) for row in self.weight_schedule)
-        if any(len(r) != 3 or not all(np.isfinite(r)) or min(r) <= 0.0 for r in rows):
-            raise ConfigError(f'weight_schedule rows must be (speed_mps, q_y, q_theta), all '
-                              f'> 0, got {self.weight_schedule!r}')
-        if len({r[0] for r in rows}) != len(rows):
-            raise ConfigError(f'weight_schedule has a speed twice: {self.weight_schedule!r}')
-        object.__setattr__(self, 'weight_schedule', tuple(sorted(rows)))
-        wrows = tuple(tuple(float(v) for v in row) for row in self.width_schedule)
-        if any(len(r) != 3 or not all(np.isfinite(r)) or min(r) <= 0.0 for r in wrows):
-            raise ConfigError(f'speed_choice.weight_widths_m, weight_width_q_y_factor and '
-                              f'weight_width_q_theta_factor must all be > 0, got rows '
-                              f'{self.width_schedule!r}')
-        if len({r[0] for r in wrows}) != len(wrows):
-            raise ConfigError(f'speed_choice.weight_widths_m has a width twice: '
-                              f'{[r[0] for r in wrows]!r}')
-        object.__setattr__(self, 'width_schedule', tuple(sorted(wrows)))
+        object.__setattr__(self, 'weight_schedule', _schedule_rows(
+            self.weight_schedule,
+            f'weight_schedule rows must be (speed_mps, q_y, q_theta), all > 0, got '
+            f'{self.weight_schedule!r}',
+            lambda rows: f'weight_schedule has a speed twice: {self.weight_schedule!r}'))
+        object.__setattr__(self, 'width_schedule', _schedule_rows(
+            self.width_schedule,
+            f'speed_choice.weight_widths_m, weight_width_q_y_factor and '
+            f'weight_width_q_theta_factor must all be > 0, got rows {self.width_schedule!r}',
+            lambda rows: f'speed_choice.weight_widths_m has a width twice: '
+                         f'{[r[0] for r in rows]!r}'))
         missing = sorted(set(TABLE_2_1) - set(self.coefficients))
         if missing:
             raise ConfigError(f'speed-choice coefficients lack {", ".join(missing)}; give all '
@@ -181,6 +176,19 @@ class SpeedChoiceParams:
         if not (np.isfinite(self.lookahead_s) and self.lookahead_s >= 0.0):
             raise ConfigError(f'speed choice lookahead_s must be >= 0, got '
                               f'{self.lookahead_s!r}')
+
+
+def _schedule_rows(rows: tuple[tuple[float, float, float], ...], bad: str,
+                   twice: Callable[[tuple[tuple[float, ...], ...]], str],
+                   ) -> tuple[tuple[float, float, float], ...]:
+    """A schedule's (key, a, b) rows as floats sorted by key: all finite and > 0, no key
+    twice (the messages `bad` and `twice(rows)` say which keys of a file they were)."""
+    out = tuple(tuple(float(v) for v in row) for row in rows)
+    if any(len(r) != 3 or not all(np.isfinite(r)) or min(r) <= 0.0 for r in out):
+        raise ConfigError(bad)
+    if len({r[0] for r in out}) != len(out):
+        raise ConfigError(twice(out))
+    return tuple(sorted((r[0], r[1], r[2]) for r in out))
 
 
 def profile_grid(road: Road, spacing_m: float = 1.0) -> FloatArray:
@@ -397,12 +405,14 @@ class FreeSpeedDriver:
             self.profile = SpeedProfile.for_road(road, self._capped)
 
     def _bands(self, up_to_mps: float) -> FloatArray:
-        """The design speeds (band centres) from the lowest to `up_to_mps`."""
+        """The design speeds (band centres) from the lowest to `up_to_mps`, each as
+        `design_speed_mps` gives it, so the stability check, the path-error candidates and
+        `schedule` share one design per band."""
         sc = self.speed_choice
         first = design_speed_mps(0.0, sc)
         n = int(np.floor((up_to_mps - first) / sc.gain_speed_step_mps + 1e-9)) + 1
-        return np.asarray(first + sc.gain_speed_step_mps * np.arange(max(n, 0)),
-                          dtype=np.float64)
+        return np.array([design_speed_mps(first + k * sc.gain_speed_step_mps, sc)
+                         for k in range(max(n, 0))], dtype=np.float64)
 
     def _path_error_profile(self) -> SpeedProfile:
         """Straights at the cap, each curve (its transitions too) at its chosen speed."""
@@ -443,26 +453,25 @@ class FreeSpeedDriver:
     def _stability_limit(self, width_m: float | None = None) -> float:
         sc = self.speed_choice
         limit = 1.0 - sc.stability_margin
-        stable = 0.0
-        u = design_speed_mps(0.0, sc)
-        while u <= sc.max_speed_mps + 1e-9:
+        stable, unstable_found = 0.0, False
+        for u in self._bands(sc.max_speed_mps):
             with warnings.catch_warnings():   # bands never driven need not warn
                 warnings.simplefilter('ignore', DriverSimWarning)
-                gains = self._design(u, width_m)
+                gains = self._design(float(u), width_m)
             loop = closed_loop_stability(gains,
                                          loop_delay_steps=self.params.loop_delay_steps,
                                          vehicle=self.vehicle)
             if loop.spectral_radius >= limit:
+                unstable_found = True
                 break
-            stable = u
-            u += sc.gain_speed_step_mps
+            stable = float(u)
         if stable == 0.0:
             lane = '' if width_m is None else f' (weights of the {width_m:g} m lane)'
             raise ConfigError(f'{self.params.driver.model} with these weights{lane} and a '
                               f'{self.params.loop_delay_s} s delay is not stable even at '
                               f'{design_speed_mps(0.0, sc):g} m/s on this vehicle; lower the '
                               'weights or the delay')
-        return stable if u <= sc.max_speed_mps + 1e-9 else sc.max_speed_mps
+        return stable if unstable_found else sc.max_speed_mps
 
     def schedule(self, speed_mps: float, width_m: float | None = None) -> float:
         """Pick (and if needed design) the steering gains for `speed_mps` (and, with a
