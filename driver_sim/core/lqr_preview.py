@@ -30,8 +30,10 @@ vanish only when the preview gains have decayed inside the preview (Cole et al. 
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -232,33 +234,95 @@ _SDA_MAX_ITER = 50
 def _small_dare(A: FloatArray, B: FloatArray, Q: FloatArray, r: float) -> FloatArray:
     """Stabilising solution P of ``P = A'PA - A'PB (r + B'PB)^-1 B'PA + Q``, single input.
 
-    Structure-preserving doubling (Chu, Fan and Lin 2005), quadratically convergent and
-    free of the QZ overhead of ``solve_discrete_are`` for the 2-8 states of an internal
-    model. The result is checked (DARE residual, stable closed loop); otherwise, or if it
-    does not converge, ``solve_discrete_are`` decides (and reports a failure).
+    Every identification evaluation solves one of these (2-8 states), so three solvers are
+    tried from the cheapest, each result checked by `_checked_dare` (DARE residual, stable
+    closed loop) before it is accepted:
+
+    1. the eigenvectors of the symplectic matrix (Vaughan 1970; Laub 1979 section 3):
+       one 2n x 2n ``eig`` when Ad is invertible, as a ZOH discretisation always is;
+    2. structure-preserving doubling (Chu, Fan and Lin 2005), quadratically convergent,
+       for a singular Ad (G_IV's delay register) or a badly conditioned pencil;
+    3. ``scipy.linalg.solve_discrete_are`` (QZ), which decides and reports a failure.
+
+    1 and 2 agree to ~1e-12 relative and cost ~0.1 and ~0.3 ms here against ~1 ms for 3
+    (``bench/identify.py`` reports fit times).
     """
+    for solver in (_dare_eigen, _dare_doubling):
+        P = solver(A, B[:, 0], Q, r)
+        if P is not None and _checked_dare(P, A, B[:, 0], Q, r):
+            return P
+    return np.asarray(_solve_dare(A, B, Q, np.array([[r]])))
+
+
+def _checked_dare(P: FloatArray, A: FloatArray, b: FloatArray, Q: FloatArray,
+                  r: float) -> bool:
+    """P solves the DARE to 1e-10 (1-norms) and its closed loop is stable."""
+    if not np.all(np.isfinite(P)):
+        return False
+    pb = P @ b
+    acl = A - np.outer(b, (pb @ A) / (r + float(b @ pb)))
+    residual = A.T @ P @ acl + Q - P
+    return bool(float(np.abs(residual).sum()) <= 1e-10 * float(np.abs(P).sum())
+                and np.max(np.abs(np.linalg.eigvals(acl))) < 1.0 - 1e-9)
+
+
+def _dare_eigen(A: FloatArray, b: FloatArray, Q: FloatArray, r: float) -> FloatArray | None:
+    """P from the stable eigenvectors [U1; U2] of the symplectic matrix, ``P = U2 U1^-1``;
+    None if Ad or U1 is singular."""
+    n = A.shape[0]
+    try:
+        ai_t = np.linalg.inv(A).T
+    except np.linalg.LinAlgError:
+        return None
+    g_ai_t = np.outer(b, b @ ai_t) / r          # G A^-T, G = b r^-1 b'
+    Z = np.empty((2 * n, 2 * n))
+    Z[:n, :n] = A + g_ai_t @ Q
+    Z[:n, n:] = -g_ai_t
+    Z[n:, :n] = -ai_t @ Q
+    Z[n:, n:] = ai_t
+    w, V = np.linalg.eig(Z)
+    stable = np.argsort(np.abs(w))[:n]          # eigenvalues come in pairs (l, 1/l)
+    try:
+        P = np.linalg.solve(V[:n, stable].T, V[n:, stable].T).T.real
+    except np.linalg.LinAlgError:
+        return None
+    return np.asarray(0.5 * (P + P.T))
+
+
+def _dare_doubling(A: FloatArray, b: FloatArray, Q: FloatArray,
+                   r: float) -> FloatArray | None:
+    """P by structure-preserving doubling, written for few small-array calls (LAPACK
+    ``dgesv`` directly, 1-norms as absolute sums); None if it does not converge."""
+    dgesv = _lapack_dgesv()
     n = A.shape[0]
     eye = np.eye(n)
-    a, gk, h = A, np.outer(B[:, 0], B[:, 0]) / r, Q
-    for _ in range(_SDA_MAX_ITER):
-        s = np.linalg.solve(eye + gk @ h, np.hstack((a, gk)))
-        h_new = h + a.T @ h @ s[:, :n]
-        gk = gk + a @ s[:, n:] @ a.T
-        a = a @ s[:, :n]
-        step = np.linalg.norm(h_new - h, 1)
-        h = h_new
-        if not np.all(np.isfinite(h)):
-            break
-        if step <= 1e-13 * np.linalg.norm(h, 1):
-            P = 0.5 * (h + h.T)
-            K = (B.T @ P @ A) / (r + float(B[:, 0] @ P @ B[:, 0]))
-            acl = A - B @ K
-            residual = A.T @ P @ acl + Q - P
-            if (np.linalg.norm(residual, 1) <= 1e-10 * np.linalg.norm(P, 1)
-                    and np.max(np.abs(np.linalg.eigvals(acl))) < 1.0 - 1e-9):
-                return np.asarray(P)
-            break
-    return np.asarray(_solve_dare(A, B, Q, np.array([[r]])))
+    a, g, h = A, np.outer(b, b) / r, Q
+    rhs = np.empty((n, 2 * n))
+    with np.errstate(over='ignore', invalid='ignore'):   # a diverging pencil: None
+        for _ in range(_SDA_MAX_ITER):
+            rhs[:, :n] = a
+            rhs[:, n:] = g
+            _, _, s, info = dgesv(eye + g @ h, rhs)
+            if info != 0:
+                return None
+            dh = a.T @ h @ s[:, :n]
+            g = g + a @ s[:, n:] @ a.T
+            a = a @ s[:, :n]
+            h = h + dh
+            step, size = float(np.abs(dh).sum()), float(np.abs(h).sum())
+            if not (np.isfinite(step) and np.isfinite(size)):
+                return None
+            if step <= 1e-13 * size:
+                return np.asarray(0.5 * (h + h.T))
+    return None
+
+
+@functools.cache
+def _lapack_dgesv() -> Any:
+    """LAPACK ``dgesv`` from scipy, imported on first use (see `_solve_dare`)."""
+    from scipy.linalg import lapack
+
+    return lapack.dgesv
 
 
 @dataclass(frozen=True, slots=True)

@@ -90,6 +90,50 @@ def test_structured_solution_satisfies_the_full_dare(model, speed):
     assert_allclose(sol.riccati_vehicle, P[:n, :n], rtol=1e-9)
 
 
+@pytest.mark.parametrize('model', ALL_MODELS)
+@pytest.mark.parametrize(('q_y', 'q_theta'), ((0.05, 5.0), (0.2, 1e-4), (10.0, 100.0)))
+def test_each_small_dare_solver_agrees_with_scipy_or_declines(model, q_y, q_theta):
+    """The eigenvector and doubling solvers of the vehicle block (lqr_preview._small_dare)
+    each give scipy's stabilising solution to 1e-10, or decline (None): the eigenvector
+    one exactly when Ad is singular (G_IV's delay register)."""
+    from scipy.linalg import solve_discrete_are
+
+    from driver_sim.core import lqr_preview as lq
+
+    p = DriverParams(model, q_y=q_y, q_theta=q_theta)
+    internal = get_driver_model(model).internal_model(20.0, p)
+    A, b = internal.Ad, internal.Bd[:, 0]
+    q11 = lq._cost_columns(internal, q_y, q_theta, 20.0 * p.sample_period_s)[0]
+    ref = solve_discrete_are(A, internal.Bd, q11, np.eye(1))
+    eigen = lq._dare_eigen(A, b, q11, 1.0)
+    singular = abs(np.linalg.det(A)) < 1e-12
+    assert (eigen is None) == singular, (model, np.linalg.det(A))
+    for P in (eigen, lq._dare_doubling(A, b, q11, 1.0)):
+        if P is not None:
+            assert lq._checked_dare(P, A, b, q11, 1.0)
+            assert np.abs(P - ref).max() <= 1e-10 * np.abs(ref).max()
+    assert_allclose(lq._small_dare(A, internal.Bd, q11, 1.0), ref, rtol=1e-9,
+                    atol=1e-10 * np.abs(ref).max())
+
+
+def test_a_dare_without_a_stabilising_solution_is_refused_by_every_solver():
+    """An unstable mode the input cannot reach: neither fast solver passes the check, and
+    scipy's QZ reports the failure as a ModelError naming the states."""
+    from driver_sim.core import lqr_preview as lq
+    from driver_sim.core.driver_model import InternalModel
+
+    A = np.array([[1.2, 0.0], [0.0, 0.5]])
+    b = np.array([0.0, 1.0])
+    Q = np.eye(2)
+    for solver in (lq._dare_eigen, lq._dare_doubling):
+        P = solver(A, b, Q, 1.0)
+        assert P is None or not lq._checked_dare(P, A, b, Q, 1.0)
+    internal = InternalModel(A, b[:, None], ('y', 'theta'), 0, 1)
+    with pytest.raises(ModelError, match='no stabilising solution'):
+        preview_lqr(internal, q_y=1.0, q_theta=1.0, speed_mps=20.0, sample_period_s=0.05,
+                    preview_points=10)
+
+
 def test_augmented_system_is_eq_3_8_with_the_cost_of_eqs_3_12_to_3_14():
     p = DriverParams('G_I')
     internal = get_driver_model('G_I').internal_model(20.0, p)
