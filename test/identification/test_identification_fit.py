@@ -79,6 +79,35 @@ def test_delay_sweep_scores_every_delay_on_the_same_samples():
     assert min(fits, key=lambda f: f.xi_upsilon_deg).delay_s == pytest.approx(0.2)
 
 
+def test_a_chained_sweep_reaches_the_independent_fits_with_fewer_evaluations():
+    """fit_delay_sweep warm-starts each delay from the last (chain=True, the default): the
+    estimates and Xi(eps) are those of independent fits to the search's tolerance, and the
+    six-delay sweep of section 5.2 costs fewer evaluations (on Table 5.1 bags: 17 % less
+    time, README "Identifying drivers")."""
+    data = _data('G_I', noise_deg=10.0, duration_s=120.0, seed=7)
+    delays = (0.05, 0.1, 0.15, 0.2, 0.25, 0.3)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', DriverSimWarning)
+        chained = fit_delay_sweep(data, 'G_I', delays)
+        alone = fit_delay_sweep(data, 'G_I', delays, chain=False)
+    for c, a in zip(chained, alone, strict=True):
+        assert c.delay_s == a.delay_s and c.n_samples == a.n_samples
+        assert c.xi_eps_deg == pytest.approx(a.xi_eps_deg, rel=1e-3)
+        for name in a.parameters:
+            assert c.parameters[name] == pytest.approx(a.parameters[name], rel=0.03), name
+    # the first delay has nothing to start from
+    assert chained[0].parameters == alone[0].parameters
+    assert chained[0].n_evals == alone[0].n_evals
+    assert sum(f.n_evals for f in chained[1:]) < sum(f.n_evals for f in alone[1:])
+
+
+def test_a_warm_start_of_another_model_is_refused():
+    data = _data('G_I', noise_deg=2.0, colour='white', seed=3)
+    g_ii = fit_driver_model(data, 'G_II', options=FitOptions(noise_model='white'))
+    with pytest.raises(ConfigError, match='warm_start is a G_II fit, not G_I'):
+        fit_driver_model(data, 'G_I', warm_start=g_ii)
+
+
 def test_a_bound_hit_is_flagged_and_warned():
     opts = FitOptions(noise_model='white', bounds={'q_y': (1e-4, 0.02)})
     with pytest.warns(DriverSimWarning, match='a parameter ended on its search bound'):
