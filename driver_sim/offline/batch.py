@@ -18,6 +18,7 @@ import os
 import time
 import traceback
 import warnings
+from collections import OrderedDict
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -207,7 +208,8 @@ def _options(job: FitJob, initial: dict[str, float] | None = None) -> Any:
 
 
 def fit_trial(trial: Any, job: FitJob, *, skip_s: float | None = None,
-              initial: dict[str, float] | None = None) -> tuple[list[Any], Any, Any]:
+              initial: dict[str, float] | None = None,
+              data: Any = None) -> tuple[list[Any], Any, Any]:
     """Fit `job`'s model to a trial's arrays: the one identification path.
 
     ``driver-sim identify`` (`run_job`, a bag read by ``io.trial_data.load_trial``) and the
@@ -225,6 +227,10 @@ def fit_trial(trial: Any, job: FitJob, *, skip_s: float | None = None,
         more).
     initial : dict, optional
         Start the search here instead of the options' defaults (a warm start).
+    data : identification.IdentificationData, optional
+        The trial already prepared by ``identification_data_from_trial(trial, skip_s=...,
+        allow_applied_steer=job.allow_applied_steer)`` (`run_job` keeps the last ones of a
+        worker, so the models of one bag prepare it once).
 
     Returns
     -------
@@ -235,8 +241,9 @@ def fit_trial(trial: Any, job: FitJob, *, skip_s: float | None = None,
     from driver_sim.analysis.trial_identification import identification_data_from_trial
     from driver_sim.identification import fit_delay_sweep, fit_driver_model
 
-    data = identification_data_from_trial(trial, skip_s=skip_s,
-                                          allow_applied_steer=job.allow_applied_steer)
+    if data is None:
+        data = identification_data_from_trial(trial, skip_s=skip_s,
+                                              allow_applied_steer=job.allow_applied_steer)
     options = _options(job, initial)
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')   # doubtful fits are flagged in the results
@@ -251,18 +258,45 @@ def fit_trial(trial: Any, job: FitJob, *, skip_s: float | None = None,
     return results, data, options
 
 
+#: Prepared trials a worker keeps (`_prepared_trial`): the jobs of one bag (one per model)
+#: are submitted together, so with a few workers each sees a bag several times in a row.
+PREPARED_TRIALS_KEPT = 2
+_PREPARED: OrderedDict[tuple[str, bool], tuple[Any, Any]] = OrderedDict()
+
+
+def _prepared_trial(job: FitJob) -> tuple[Any, Any]:
+    """(TrialData, IdentificationData) of the job's bag, read and prepared once per worker
+    for its last `PREPARED_TRIALS_KEPT` bags. Reading a Table 5.1 bag and preparing it
+    (filter, resample, preview offsets) takes ~0.8 s here, against ~1.3 s for a model's
+    six-delay sweep. The key is the bag's content hash, so a re-recorded bag is read again;
+    a job without one is never cached."""
+    from driver_sim.analysis.trial_identification import identification_data_from_trial
+    from driver_sim.io.trial_data import load_trial
+
+    key = (job.fingerprint, job.allow_applied_steer)
+    if job.fingerprint and key in _PREPARED:
+        _PREPARED.move_to_end(key)
+        return _PREPARED[key]
+    trial = load_trial(job.bag)
+    prepared = (trial, identification_data_from_trial(
+        trial, allow_applied_steer=job.allow_applied_steer))
+    if job.fingerprint:
+        _PREPARED[key] = prepared
+        while len(_PREPARED) > PREPARED_TRIALS_KEPT:
+            _PREPARED.popitem(last=False)
+    return prepared
+
+
 def run_job(job: FitJob) -> list[dict[str, Any]]:
     """Run one job in this process; returns its store rows (an error row on failure)."""
     for k, v in SINGLE_THREAD_ENV.items():
         os.environ.setdefault(k, v)
-    from driver_sim.io.trial_data import load_trial
-
     keys = job.keys()
     meta: TrialInfo | None = None
     try:
-        trial = load_trial(job.bag)
+        trial, prepared = _prepared_trial(job)
         meta = trial.metadata
-        results, data, options = fit_trial(trial, job)
+        results, data, options = fit_trial(trial, job, data=prepared)
         software = software_version()
         opts = asdict(options) if hasattr(options, '__dataclass_fields__') else {}
         # the cost window of a sweep or search starts after the longest delay (compare and
