@@ -17,7 +17,10 @@ largest relative parameter difference from the fast path are reported side by si
 
 The delay study of section 5.2 (6 delays x 7 models x 150 tracks = 6300 fits) is
 projected twice: from the one-core per-fit times of a 6-delay sweep of each model, split
-over 2 cores, and from the measured throughput of the same sweeps run by a 2-process pool.
+over 2 cores, and from the measured throughput of the same sweeps run by a 2-process pool
+(``driver-sim study`` measures it for real). The sweep's fits are chained (each delay
+starts from the last one's estimate and H'); the unchained per-fit times are printed
+beside them.
 The machine may be shared: the load average is reported with the times.
 """
 
@@ -76,10 +79,11 @@ def _track(model: str, index: int) -> IdentificationData:
     return from_simulation(sim, skip_s=10.0)
 
 
-def _sweep(job: tuple[str, IdentificationData]) -> float:
+def _sweep(job: tuple[str, IdentificationData], chain: bool = True) -> float:
     _quiet()
     model, data = job
-    return sum(f.wall_time_s for f in fit_delay_sweep(data, model, DELAYS_S, options=FAST))
+    return sum(f.wall_time_s for f in fit_delay_sweep(data, model, DELAYS_S, options=FAST,
+                                                      chain=chain))
 
 
 def main() -> None:
@@ -110,9 +114,11 @@ def main() -> None:
                           'speedup': round(n_med / float(entry['median_s']), 1),
                           'naive_max_rel_param_diff': float(f'{diff:.2g}')})
         per_model[model] = entry
-    sweep_per_fit = {}
+    sweep_per_fit, independent_per_fit = {}, {}
     for model in STUDY_MODELS:
         sweep_per_fit[model] = _sweep((model, tracks[model][0])) / len(DELAYS_S)
+        independent_per_fit[model] = _sweep((model, tracks[model][0]), chain=False) / len(
+            DELAYS_S)
     one_core_s = STUDY_TRACKS * len(DELAYS_S) * sum(sweep_per_fit.values())
     jobs = [(m, tracks[m][0]) for m in STUDY_MODELS]
     t0 = time.perf_counter()
@@ -125,14 +131,18 @@ def main() -> None:
         'benchmark': 'identification', 'track_s': TRACK_S, 'speed_mps': SPEED_MPS,
         'noise_order': [2, 2], 'fits_per_model': args.fits,
         'per_model': per_model,
-        'g_i_median_s': per_model['G_I']['median_s'], 'g_i_target_s': 0.3,
+        'g_i_median_s': per_model['G_I']['median_s'], 'g_i_target_s': 0.1,
         'delay_study': {
             'fits': study_fits, 'per_fit_s_over_delays': {
                 m: round(v, 4) for m, v in sweep_per_fit.items()},
+            'per_fit_s_over_delays_unchained': {
+                m: round(v, 4) for m, v in independent_per_fit.items()},
+            'chained_over_unchained': round(
+                sum(sweep_per_fit.values()) / sum(independent_per_fit.values()), 3),
             'projected_min_2_cores_from_1_core_times': round(one_core_s / CORES / 60.0, 1),
             'projected_min_2_process_pool_measured': round(
                 study_fits * pool_s / n_pool_fits / 60.0, 1),
-            'target_min': 30.0},
+            'target_min': 20.0},
         'load_average_start_end': [round(load_start, 2), round(os.getloadavg()[0], 2)],
         'bench_elapsed_s': round(time.perf_counter() - started, 1)}))
 
