@@ -257,35 +257,34 @@ def _small_dare(A: FloatArray, B: FloatArray, Q: FloatArray, r: float) -> FloatA
 def _checked_dare(P: FloatArray, A: FloatArray, b: FloatArray, Q: FloatArray,
                   r: float) -> bool:
     """P solves the DARE to 1e-10 (1-norms) and its closed loop is stable."""
-    if not np.all(np.isfinite(P)):
+    with np.errstate(over='ignore', invalid='ignore'):
+        pb = P @ b
+        acl = A - np.outer(b, (pb @ A) / (r + float(b @ pb)))
+        residual = A.T @ P @ acl + Q - P
+        error, size = float(np.abs(residual).sum()), float(np.abs(P).sum())
+    if not (np.all(np.isfinite(acl)) and np.isfinite(error) and np.isfinite(size)):
         return False
-    pb = P @ b
-    acl = A - np.outer(b, (pb @ A) / (r + float(b @ pb)))
-    residual = A.T @ P @ acl + Q - P
-    return bool(float(np.abs(residual).sum()) <= 1e-10 * float(np.abs(P).sum())
-                and np.max(np.abs(np.linalg.eigvals(acl))) < 1.0 - 1e-9)
+    return bool(error <= 1e-10 * size and np.max(np.abs(np.linalg.eigvals(acl))) < 1.0 - 1e-9)
 
 
 def _dare_eigen(A: FloatArray, b: FloatArray, Q: FloatArray, r: float) -> FloatArray | None:
     """P from the stable eigenvectors [U1; U2] of the symplectic matrix, ``P = U2 U1^-1``;
-    None if Ad or U1 is singular."""
+    None if Ad or U1 is singular or the eigenproblem fails (non-finite weights)."""
     n = A.shape[0]
-    try:
-        ai_t = np.linalg.inv(A).T
-    except np.linalg.LinAlgError:
-        return None
-    g_ai_t = np.outer(b, b @ ai_t) / r          # G A^-T, G = b r^-1 b'
-    Z = np.empty((2 * n, 2 * n))
-    Z[:n, :n] = A + g_ai_t @ Q
-    Z[:n, n:] = -g_ai_t
-    Z[n:, :n] = -ai_t @ Q
-    Z[n:, n:] = ai_t
-    w, V = np.linalg.eig(Z)
-    stable = np.argsort(np.abs(w))[:n]          # eigenvalues come in pairs (l, 1/l)
-    try:
-        P = np.linalg.solve(V[:n, stable].T, V[n:, stable].T).T.real
-    except np.linalg.LinAlgError:
-        return None
+    with np.errstate(over='ignore', invalid='ignore', divide='ignore'):
+        try:
+            ai_t = np.linalg.inv(A).T
+            g_ai_t = np.outer(b, b @ ai_t) / r          # G A^-T, G = b r^-1 b'
+            Z = np.empty((2 * n, 2 * n))
+            Z[:n, :n] = A + g_ai_t @ Q
+            Z[:n, n:] = -g_ai_t
+            Z[n:, :n] = -ai_t @ Q
+            Z[n:, n:] = ai_t
+            w, V = np.linalg.eig(Z)
+            stable = np.argsort(np.abs(w))[:n]          # eigenvalues pair up as (l, 1/l)
+            P = np.linalg.solve(V[:n, stable].T, V[n:, stable].T).T.real
+        except np.linalg.LinAlgError:
+            return None
     return np.asarray(0.5 * (P + P.T))
 
 

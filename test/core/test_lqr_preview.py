@@ -321,6 +321,15 @@ def test_zero_lateral_weight_raises_model_error(q_theta):
         driver_gains(DriverParams('G_I', q_y=0.0, q_theta=q_theta), 20.0)
 
 
+def test_an_overflowing_weight_is_a_model_error():
+    """q_y = 1e308 overflows every solver: the fast ones decline (their checks see the
+    non-finite values) and scipy's QZ reports it, as a ModelError, not a LinAlgError."""
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', RuntimeWarning)    # scipy's own, inside its QZ
+        with pytest.raises(ModelError, match='no stabilising solution'):
+            driver_gains(DriverParams('G_I', q_y=1e308, q_theta=1.0), 20.0, warn=False)
+
+
 def test_zero_heading_weight_is_allowed():
     g = driver_gains(DriverParams('G_I', q_y=0.05, q_theta=0.0), 20.0, warn=False)
     assert np.all(np.isfinite(g.preview_gains)) and g.feedback_gain('omega') > 0.0
