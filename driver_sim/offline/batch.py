@@ -258,45 +258,55 @@ def fit_trial(trial: Any, job: FitJob, *, skip_s: float | None = None,
     return results, data, options
 
 
-#: Prepared trials a worker keeps (`_prepared_trial`): the jobs of one bag (one per model)
+#: Bags a worker keeps read and prepared (`_kept_bag`): the jobs of one bag (one per model)
 #: are submitted together, so with a few workers each sees a bag several times in a row.
 PREPARED_TRIALS_KEPT = 2
-_PREPARED: OrderedDict[tuple[str, bool], tuple[Any, Any]] = OrderedDict()
 
 
-def _prepared_trial(job: FitJob) -> tuple[Any, Any]:
-    """(TrialData, IdentificationData) of the job's bag, read and prepared once per worker
-    for its last `PREPARED_TRIALS_KEPT` bags. Reading a Table 5.1 bag and preparing it
+@dataclass
+class _KeptBag:
+    trial: Any                  # io.trial_data.TrialData
+    data: Any = None            # its IdentificationData, once prepared
+
+
+_KEPT: OrderedDict[tuple[str, bool], _KeptBag] = OrderedDict()
+
+
+def _kept_bag(job: FitJob) -> _KeptBag:
+    """The job's bag, read once per worker for its last `PREPARED_TRIALS_KEPT` bags, with
+    its prepared data once `run_job` has made it. Reading a Table 5.1 bag and preparing it
     (filter, resample, preview offsets) takes ~0.8 s here, against ~1.3 s for a model's
     six-delay sweep. The key is the bag's content hash, so a re-recorded bag is read again;
-    a job without one is never cached."""
-    from driver_sim.analysis.trial_identification import identification_data_from_trial
+    a job without one is never kept."""
     from driver_sim.io.trial_data import load_trial
 
     key = (job.fingerprint, job.allow_applied_steer)
-    if job.fingerprint and key in _PREPARED:
-        _PREPARED.move_to_end(key)
-        return _PREPARED[key]
-    trial = load_trial(job.bag)
-    prepared = (trial, identification_data_from_trial(
-        trial, allow_applied_steer=job.allow_applied_steer))
+    if job.fingerprint and key in _KEPT:
+        _KEPT.move_to_end(key)
+        return _KEPT[key]
+    kept = _KeptBag(load_trial(job.bag))
     if job.fingerprint:
-        _PREPARED[key] = prepared
-        while len(_PREPARED) > PREPARED_TRIALS_KEPT:
-            _PREPARED.popitem(last=False)
-    return prepared
+        _KEPT[key] = kept
+        while len(_KEPT) > PREPARED_TRIALS_KEPT:
+            _KEPT.popitem(last=False)
+    return kept
 
 
 def run_job(job: FitJob) -> list[dict[str, Any]]:
     """Run one job in this process; returns its store rows (an error row on failure)."""
+    from driver_sim.analysis.trial_identification import identification_data_from_trial
+
     for k, v in SINGLE_THREAD_ENV.items():
         os.environ.setdefault(k, v)
     keys = job.keys()
     meta: TrialInfo | None = None
     try:
-        trial, prepared = _prepared_trial(job)
-        meta = trial.metadata
-        results, data, options = fit_trial(trial, job, data=prepared)
+        kept = _kept_bag(job)
+        meta = kept.trial.metadata          # named in the error rows from here on
+        if kept.data is None:
+            kept.data = identification_data_from_trial(
+                kept.trial, allow_applied_steer=job.allow_applied_steer)
+        results, data, options = fit_trial(kept.trial, job, data=kept.data)
         software = software_version()
         opts = asdict(options) if hasattr(options, '__dataclass_fields__') else {}
         # the cost window of a sweep or search starts after the longest delay (compare and

@@ -147,7 +147,7 @@ def test_a_delay_sweep_writes_one_row_per_delay_on_one_window(bags, tmp_path):
 
 def test_a_worker_prepares_a_bag_once_for_its_models_and_again_when_it_changes(bags,
                                                                            tmp_path):
-    """run_job keeps a worker's last prepared bags by content hash (batch._prepared_trial):
+    """run_job keeps a worker's last prepared bags by content hash (batch._kept_bag):
     the second model's job reuses the first's data and gives the rows a fresh read gives;
     a bag re-recorded at the same path is a new key, read again."""
     from driver_sim.offline import batch
@@ -156,12 +156,15 @@ def test_a_worker_prepares_a_bag_once_for_its_models_and_again_when_it_changes(b
     bag = tmp_path / 'trial'
     shutil.copytree(good[0], bag)
     g_i, g_iii = make_jobs([bag], ['G_I', 'G_III'], [0.2], sweep=False)
-    batch._PREPARED.clear()
+    batch._KEPT.clear()
     run_job(g_i)
-    cached = batch._PREPARED[(g_i.fingerprint, False)]
-    assert batch._prepared_trial(g_iii) is cached             # the same objects, not re-read
+    kept = batch._KEPT[(g_i.fingerprint, False)]
+    data = kept.data
+    assert data is not None
+    assert batch._kept_bag(g_iii) is kept                     # the same objects, not re-read
     rows = run_job(g_iii)
-    batch._PREPARED.clear()
+    assert kept.data is data                                   # nor prepared again
+    batch._KEPT.clear()
     fresh = run_job(g_iii)
     drop = ('wall_time_s', 'created_utc', 'id')
     assert [{k: v for k, v in r.items() if k not in drop} for r in rows] == \
@@ -176,8 +179,8 @@ def test_a_worker_prepares_a_bag_once_for_its_models_and_again_when_it_changes(b
     assert row['bag_fingerprint'] == again.fingerprint
     assert row['q_y'] == pytest.approx(
         direct.parameters['q_y'], rel=1e-12)
-    assert len(batch._PREPARED) <= batch.PREPARED_TRIALS_KEPT
-    batch._PREPARED.clear()
+    assert len(batch._KEPT) <= batch.PREPARED_TRIALS_KEPT
+    batch._KEPT.clear()
 
 
 def crash_on_second_bag(job: FitJob) -> list:

@@ -128,6 +128,10 @@ def test_a_bag_without_steer_cmd_is_an_error_unless_allowed(session_dir, tmp_pat
     allowed = [r for r in rows if r['status'] != 'error']
     assert len(allowed) == 1 and 'applied_steer' in allowed[0]['flags'].split(',')
     assert allowed[0]['status'] == 'flagged'
+    (refused,) = [r for r in rows if r['status'] == 'error']
+    # the bag read, so its error row names its trial though it could not be prepared
+    assert 'no steer_cmd' in refused['message']
+    assert refused['session'] == allowed[0]['session'] is not None
 
 
 def test_exit_codes_say_whether_some_or_every_job_failed(session_dir, tmp_path, capsys):
